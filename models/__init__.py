@@ -1,0 +1,4 @@
+"""The metric network, its training data and training (issue #3).
+
+Layer: imports :mod:`screwmetric` (geometry, SOCP labels); imported by :mod:`service`.
+"""

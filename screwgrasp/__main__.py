@@ -1,0 +1,5 @@
+"""``python -m screwgrasp`` runs the CLI."""
+
+from screwgrasp.cli import main
+
+main()

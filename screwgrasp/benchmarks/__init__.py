@@ -1,0 +1,1 @@
+"""Benchmarks behind ``screwgrasp bench``: functions that measure and return numbers."""

@@ -1,0 +1,27 @@
+"""The ``screwgrasp`` command line (typer). Each command module imports its heavy dependencies lazily."""
+
+from __future__ import annotations
+
+import typer
+
+from screwgrasp.cli.bench import bench_app
+from screwgrasp.cli.cloud import cloud_app
+from screwgrasp.cli.demo import demo
+from screwgrasp.cli.metric import metric
+
+app = typer.Typer(
+    name="screwgrasp",
+    help="Task-oriented grasp planning: the SOCP grasp metric, and (as they land) the planner, service and study.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+app.command("metric")(metric)
+app.command("demo")(demo)
+app.add_typer(bench_app, name="bench")
+app.add_typer(cloud_app, name="cloud")
+
+
+def main() -> None:
+    """Entry point of the ``screwgrasp`` console script."""
+    app()

@@ -1,0 +1,32 @@
+"""``screwgrasp bench``: measured numbers, printed as a table or as JSON."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from screwgrasp.cli.output import print_json, progress_bar
+
+bench_app = typer.Typer(help="Benchmarks that print measured numbers.", no_args_is_help=True)
+
+
+@bench_app.command("socp")
+def bench_socp(
+    n: Annotated[int, typer.Option("--n", min=1, help="Number of random instances.")] = 200,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the instances.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
+) -> None:
+    """Time the fast conic path against the cvxpy reference on the same random instances."""
+    from screwgrasp.benchmarks.socp import run_socp_benchmark
+
+    advance, close = progress_bar(n, "cvxpy reference")
+    try:
+        result = run_socp_benchmark(n=n, seed=seed, progress=advance)
+    finally:
+        close()
+    if as_json:
+        print_json(result.to_dict())
+        return
+    for key, value in result.to_dict().items():
+        typer.echo(f"{key:>22}: {value:.6g}" if isinstance(value, float) else f"{key:>22}: {value}")

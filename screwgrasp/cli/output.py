@@ -1,0 +1,70 @@
+"""Printing results and errors the same way in every command."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import orjson
+import pydantic
+import typer
+
+from screwmetric.errors import InvalidInputError, ScrewGraspError
+
+
+def print_json(payload: Any) -> None:
+    """Write one JSON document (orjson, numpy arrays allowed) and a newline to stdout."""
+    sys.stdout.write(orjson.dumps(payload, option=orjson.OPT_SERIALIZE_NUMPY).decode())
+    sys.stdout.write("\n")
+    sys.stdout.flush()
+
+
+def error_from_validation(exc: pydantic.ValidationError) -> InvalidInputError:
+    """Map pydantic's first validation error to the project's error with its field."""
+    first = exc.errors()[0]
+    field = ".".join(str(part) for part in first.get("loc", ())) or None
+    return InvalidInputError(f"{field or 'request'}: {first.get('msg', 'invalid value')}", field=field)
+
+
+@contextmanager
+def reported_errors(as_json: bool) -> Iterator[None]:
+    """Turn the project's errors into a printed error and exit code 2 (1 for server-side faults).
+
+    With ``as_json`` the error is printed to stdout as ``{"error": {"code", "message", "field"}}``
+    (the HTTP body of DESIGN.md section 9), otherwise as one line on stderr.
+    """
+    try:
+        yield
+    except pydantic.ValidationError as exc:
+        _report(error_from_validation(exc), as_json)
+    except ScrewGraspError as exc:
+        _report(exc, as_json)
+
+
+def _report(exc: ScrewGraspError, as_json: bool) -> None:
+    if as_json:
+        print_json({"error": exc.to_dict()})
+    else:
+        where = f" [{exc.field}]" if exc.field else ""
+        typer.echo(f"error ({exc.code}){where}: {exc.message}", err=True)
+    raise typer.Exit(code=2 if exc.http_status < 500 else 1)
+
+
+def progress_bar(total: int, description: str) -> tuple[Callable[[int], None], Callable[[], None]]:
+    """A rich progress bar on stderr: returns ``(advance, close)``."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    )
+    task = progress.add_task(description, total=total)
+    progress.start()
+    return (lambda k: progress.advance(task, k)), progress.stop

@@ -1,0 +1,120 @@
+"""Point-cloud arrays: validation and the checks every geometric step relies on.
+
+A cloud is an ``(N, 3)`` float array of points in metres, in the frame of the request (the
+robot base frame for clouds from the harness and from ``shared/data/real_clouds``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from screwmetric.errors import DegenerateCloudError, InvalidPointsError, TooFewPointsError
+
+Points = NDArray[np.float64]
+
+#: A cloud whose thinnest principal thickness is below this fraction of its largest one (or
+#: below :data:`DEGENERATE_ABSOLUTE` metres) spans no volume: it is planar, collinear or a point.
+DEGENERATE_RELATIVE = 1e-5
+DEGENERATE_ABSOLUTE = 1e-9
+
+
+class PointCloud(NamedTuple):
+    """Points with optional colours.
+
+    Attributes:
+        points: Shape (N, 3), float64, metres.
+        colors: Shape (N, 3), float64 in [0, 1], or ``None`` when the source has none.
+    """
+
+    points: Points
+    colors: NDArray[np.float64] | None = None
+
+
+def validate_points(points: ArrayLike, *, min_points: int = 1, field: str = "points") -> Points:
+    """Check a cloud array's shape, values and size.
+
+    Args:
+        points: Shape (N, 3), metres.
+        min_points: Smallest accepted N.
+        field: Request field name used in error messages.
+
+    Returns:
+        The points as a float64 array, shape (N, 3) (no copy when already float64).
+
+    Raises:
+        InvalidPointsError: not an (N, 3) numeric array, or a NaN/Inf coordinate.
+        TooFewPointsError: fewer than ``min_points`` points (an empty cloud included).
+    """
+    try:
+        pts = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidPointsError(f"{field} must be an array of numbers with shape (N, 3)", field=field) from exc
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        if pts.size == 0:
+            raise TooFewPointsError(f"{field} is empty; send at least {min_points} points", field=field)
+        raise InvalidPointsError(f"{field} must have shape (N, 3), got {pts.shape}", field=field)
+    if pts.shape[0] < min_points:
+        raise TooFewPointsError(
+            f"{field} has {pts.shape[0]} points; at least {min_points} are needed", field=field
+        )
+    finite = np.isfinite(pts).all(axis=1)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise InvalidPointsError(
+            f"{field} has NaN or Inf coordinates (first at row {bad}); drop invalid depth pixels "
+            "before sending",
+            field=field,
+        )
+    return pts
+
+
+def principal_thickness(points: Points) -> NDArray[np.float64]:
+    """Extent of the cloud along its principal axes, largest first.
+
+    Args:
+        points: Shape (N, 3), N >= 1.
+
+    Returns:
+        Shape (3,), metres: ``max - min`` of the projections on the covariance eigenvectors.
+    """
+    centred = points - points.mean(axis=0)
+    _, vecs = np.linalg.eigh(centred.T @ centred)
+    proj = centred @ vecs[:, ::-1]
+    return np.asarray(proj.max(axis=0) - proj.min(axis=0), dtype=np.float64)
+
+
+def check_spans_volume(points: Points, *, field: str = "points") -> None:
+    """Refuse a cloud that is planar, collinear or a single spot.
+
+    Args:
+        points: Shape (N, 3), finite.
+        field: Request field name used in error messages.
+
+    Raises:
+        TooFewPointsError: fewer than 4 points (no volume can be spanned).
+        DegenerateCloudError: the thinnest principal thickness is below
+            ``max(DEGENERATE_ABSOLUTE, DEGENERATE_RELATIVE * largest)``.
+    """
+    if points.shape[0] < 4:
+        raise TooFewPointsError(
+            f"{field} has {points.shape[0]} points; a bounding box needs at least 4 not on one plane",
+            field=field,
+        )
+    thick = principal_thickness(points)
+    limit = max(DEGENERATE_ABSOLUTE, DEGENERATE_RELATIVE * float(thick[0]))
+    if thick[0] <= DEGENERATE_ABSOLUTE:
+        kind = "all at one spot"
+    elif thick[1] <= limit:
+        kind = "collinear"
+    elif thick[2] <= limit:
+        kind = "planar"
+    else:
+        return
+    raise DegenerateCloudError(
+        f"{field} is degenerate ({kind}; principal thicknesses {np.round(thick, 9).tolist()} m): "
+        "the object must be seen from a view that shows more than one flat side",
+        field=field,
+    )
