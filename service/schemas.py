@@ -37,7 +37,7 @@ class MetricRequest(WireModel):
     n1: Vec3 = Field(description="Inward unit normal at c1.")
     c2: Vec3 = Field(description="Finger 2 contact in {O}, metres.")
     n2: Vec3 = Field(description="Inward unit normal at c2.")
-    l: Vec3 = Field(description="Unit task-screw direction in {O}.")  # noqa: E741
+    l: Vec3 = Field(description="Unit task-screw direction in {O}.")
     env: list[EnvContactIn] = Field(default_factory=list, description="Environment point contacts.")
     mu: float = Field(_DEFAULTS.mu, gt=0, description="Finger friction coefficient.")
     mu_env: float = Field(_DEFAULTS.mu_env, gt=0, description="Environment friction coefficient.")
@@ -73,7 +73,9 @@ class ForcesOut(WireModel):
 class MetricResponse(WireModel):
     """The metric of one grasp: eta (N m), the solver status and the contact wrenches."""
 
-    eta: float | None = Field(description="Largest net moment about l while holding the object, N m; null unless feasible.")
+    eta: float | None = Field(
+        description="Largest net moment about l while holding the object, N m; null unless feasible."
+    )
     status: Literal[
         "optimal",
         "optimal_inaccurate",

@@ -66,9 +66,7 @@ def _batch_ms_per_solve(n: int, repeats: int = 5) -> float:
     return float(np.median(times) * 1e3)
 
 
-def run_socp_benchmark(
-    n: int = 200, seed: int = 0, progress: Callable[[int], None] | None = None
-) -> SocpBenchmark:
+def run_socp_benchmark(n: int = 200, seed: int = 0, progress: Callable[[int], None] | None = None) -> SocpBenchmark:
     """Time both paths on the same ``n`` random instances and compare their answers.
 
     Args:

@@ -57,15 +57,12 @@ def validate_points(points: ArrayLike, *, min_points: int = 1, field: str = "poi
             raise TooFewPointsError(f"{field} is empty; send at least {min_points} points", field=field)
         raise InvalidPointsError(f"{field} must have shape (N, 3), got {pts.shape}", field=field)
     if pts.shape[0] < min_points:
-        raise TooFewPointsError(
-            f"{field} has {pts.shape[0]} points; at least {min_points} are needed", field=field
-        )
+        raise TooFewPointsError(f"{field} has {pts.shape[0]} points; at least {min_points} are needed", field=field)
     finite = np.isfinite(pts).all(axis=1)
     if not finite.all():
         bad = int(np.flatnonzero(~finite)[0])
         raise InvalidPointsError(
-            f"{field} has NaN or Inf coordinates (first at row {bad}); drop invalid depth pixels "
-            "before sending",
+            f"{field} has NaN or Inf coordinates (first at row {bad}); drop invalid depth pixels before sending",
             field=field,
         )
     return pts

@@ -24,8 +24,7 @@ def _suffix(path: Path) -> str:
     suffix = path.suffix.lower()
     if suffix not in SUPPORTED_SUFFIXES:
         raise CloudFormatError(
-            f"{path.name}: unsupported cloud format {suffix or '(none)'}; use one of "
-            f"{', '.join(SUPPORTED_SUFFIXES)}",
+            f"{path.name}: unsupported cloud format {suffix or '(none)'}; use one of {', '.join(SUPPORTED_SUFFIXES)}",
             field="path",
         )
     return suffix
@@ -77,7 +76,7 @@ def load_cloud(path: str | Path) -> PointCloud:
     import open3d as o3d
 
     try:
-        pcd = o3d.io.read_point_cloud(str(p), format="auto", remove_nan_points=False)
+        pcd = o3d.io.read_point_cloud(p, format="auto", remove_nan_points=False)
     except RuntimeError as exc:
         raise CloudFormatError(f"{p.name}: open3d could not read it ({exc})", field="path") from exc
     points = np.asarray(pcd.points, dtype=np.float64)
@@ -116,6 +115,6 @@ def save_cloud(path: str | Path, cloud: PointCloud, *, binary: bool = True) -> P
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     if cloud.colors is not None:
         pcd.colors = o3d.utility.Vector3dVector(np.asarray(cloud.colors, dtype=np.float64))
-    if not o3d.io.write_point_cloud(str(p), pcd, write_ascii=not binary):
+    if not o3d.io.write_point_cloud(p, pcd, write_ascii=not binary):
         raise CloudFormatError(f"{p}: open3d failed to write the cloud", field="path")
     return p

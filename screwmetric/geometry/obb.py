@@ -209,7 +209,7 @@ def gravity_aligned_box(points: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> O
 def _right_handed(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
     """The nearest orthonormal matrix (polar factor via SVD), made a proper rotation."""
     u, _, vt = np.linalg.svd(np.asarray(rotation, dtype=np.float64))
-    rot = u @ vt
+    rot: NDArray[np.float64] = u @ vt
     if np.linalg.det(rot) < 0:
         rot[:, 2] = -rot[:, 2]
     return rot
@@ -279,9 +279,7 @@ def bounding_box(points: ArrayLike, method: BoxMethod = "gravity", up: ArrayLike
         return minimal_box(points)
     if method == "pca":
         return pca_box(points)
-    raise InvalidInputError(
-        f"unknown bbox method {method!r}; use 'gravity', 'minimal' or 'pca'", field="bbox_method"
-    )
+    raise InvalidInputError(f"unknown bbox method {method!r}; use 'gravity', 'minimal' or 'pca'", field="bbox_method")
 
 
 def object_frame(box: OrientedBox, up: ArrayLike = (0.0, 0.0, 1.0), contact_axis: int = 0) -> OrientedBox:

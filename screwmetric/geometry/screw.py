@@ -36,7 +36,7 @@ class Screw(NamedTuple):
         m: Moment ``p x l`` about the frame's origin, shape (3,), metres.
     """
 
-    l: Vector  # noqa: E741 - the symbol of the literature
+    l: Vector
     m: Vector
 
     def as_vector(self) -> Vector:
@@ -60,7 +60,7 @@ def _as_vector3(value: ArrayLike, field: str) -> Vector:
     return arr
 
 
-def normalize_direction(l: ArrayLike, *, field: str = "l") -> Vector:  # noqa: E741
+def normalize_direction(l: ArrayLike, *, field: str = "l") -> Vector:
     """Normalise a screw direction that is already nearly unit.
 
     Args:
@@ -84,7 +84,7 @@ def normalize_direction(l: ArrayLike, *, field: str = "l") -> Vector:  # noqa: E
     return vec / norm
 
 
-def screw_from_plucker(l: ArrayLike, m: ArrayLike) -> Screw:  # noqa: E741
+def screw_from_plucker(l: ArrayLike, m: ArrayLike) -> Screw:
     """Validate a Plücker pair and return it as a :class:`Screw`.
 
     Args:

@@ -63,6 +63,7 @@ class ConicLayout:
         soc_finger = [10 + n_env + 4 * i for i in range(2)]
         soc_env = [18 + n_env + 3 * k for k in range(n_env)]
         eq = [0, 1, 2, 3, 4, 5]
+
         # Each column: its rows, and for each row the slot of the "source" vector (see values())
         # that holds the entry. Source layout per instance:
         #   0..2 -l | 3..20 finger frames [t1, t2, n] (2x3x3) | 21..38 c_i x frame (2x3x3)
@@ -77,18 +78,18 @@ class ConicLayout:
             s = soc_finger[i]
             frame = [3 + 9 * i + 3 * j for j in range(3)]
             moment = [21 + 9 * i + 3 * j for j in range(3)]
-            columns += [eq + [s + 1], eq + [s + 2], eq + [6 + i, 8 + i, s], [3, 4, 5, s + 3]]
+            columns += [[*eq, s + 1], [*eq, s + 2], [*eq, 6 + i, 8 + i, s], [3, 4, 5, s + 3]]
             sources += [
                 vec(frame[0]) + vec(moment[0]) + [39],
                 vec(frame[1]) + vec(moment[1]) + [39],
                 vec(frame[2]) + vec(moment[2]) + [39, 40, 41],
-                vec(frame[2]) + [42],
+                [*vec(frame[2]), 42],
             ]
         for k in range(n_env):
             s = soc_env[k]
             frame = [44 + 9 * k + 3 * j for j in range(3)]
             moment = [44 + 9 * n_env + 9 * k + 3 * j for j in range(3)]
-            columns += [eq + [s + 1], eq + [s + 2], eq + [10 + k, s]]
+            columns += [[*eq, s + 1], [*eq, s + 2], [*eq, 10 + k, s]]
             sources += [
                 vec(frame[0]) + vec(moment[0]) + [39],
                 vec(frame[1]) + vec(moment[1]) + [39],
@@ -178,7 +179,13 @@ class ConicLayout:
         :func:`~screwmetric.socp.problem.tangent_basis`). A test checks it against :meth:`values`.
 
         Args:
-            contacts: Shape (2, 3). normals: shape (2, 3). direction: shape (3,).
+            contacts: Shape (2, 3), metres.
+            normals: Inward unit normals, shape (2, 3).
+            direction: Task direction, shape (3,).
+            environment: The K environment contacts.
+            mu: Finger friction.
+            mu_env: Environment friction.
+            e_r: Torsion radius, metres.
 
         Returns:
             Shape (nnz,).
@@ -189,7 +196,9 @@ class ConicLayout:
             sign = 1.0 if nz >= 0.0 else -1.0
             a = -1.0 / (sign + nz)
             b = nx * ny * a
-            frames.append([(1.0 + sign * nx * nx * a, sign * b, -sign * nx), (b, sign + ny * ny * a, -ny), (nx, ny, nz)])
+            frames.append(
+                [(1.0 + sign * nx * nx * a, sign * b, -sign * nx), (b, sign + ny * ny * a, -ny), (nx, ny, nz)]
+            )
         for frame in frames:
             for vec in frame:
                 source.extend(vec)
@@ -199,14 +208,15 @@ class ConicLayout:
         source.extend((-1.0, 1.0, -float(mu), -1.0 / e_r, -mu_env))
         if self.n_env:
             source.extend(environment.source.tolist())
-        return np.asarray(source, dtype=np.float64)[self.gather]
+        out: Array = np.asarray(source, dtype=np.float64)[self.gather]
+        return out
 
     def rhs(self, params: MetricParams) -> Array:
         """The vector b, shape (n_rows,)."""
         b = np.zeros(self.n_rows)
         weight = params.weight
         b[0:3] = -weight
-        b[3:6] = -cross(params.com, weight)
+        b[3:6] = -cross(np.asarray(params.com), weight)
         b[list(self.row_f_upper)] = params.f_max
         return b
 
@@ -316,7 +326,9 @@ def _rhs(n_env: int, params: MetricParams) -> Array:
 def _as_batch(values: ArrayLike, shape_tail: tuple[int, ...], name: str) -> Array:
     arr = np.asarray(values, dtype=np.float64)
     if arr.shape[1:] != shape_tail or arr.ndim != len(shape_tail) + 1:
-        raise InvalidInputError(f"{name} must have shape (N, {', '.join(map(str, shape_tail))}), got {arr.shape}", field=name)
+        raise InvalidInputError(
+            f"{name} must have shape (N, {', '.join(map(str, shape_tail))}), got {arr.shape}", field=name
+        )
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError(f"{name} must be finite", field=name)
     return arr

@@ -51,7 +51,9 @@ class MetricParams:
         for name in ("gravity", "com"):
             vec = np.asarray(getattr(self, name), dtype=np.float64)
             if vec.shape != (3,) or not np.all(np.isfinite(vec)):
-                raise InvalidMetricParamsError(f"{name} must be 3 finite numbers, got {getattr(self, name)!r}", field=name)
+                raise InvalidMetricParamsError(
+                    f"{name} must be 3 finite numbers, got {getattr(self, name)!r}", field=name
+                )
             object.__setattr__(self, name, tuple(float(v) for v in vec))
 
     @property
@@ -129,15 +131,17 @@ def make_instance(
     n1: ArrayLike,
     c2: ArrayLike,
     n2: ArrayLike,
-    l: ArrayLike,  # noqa: E741
+    l: ArrayLike,
     env_points: ArrayLike | None = None,
     env_normals: ArrayLike | None = None,
 ) -> GraspInstance:
     """Validate and assemble a grasp instance.
 
     Args:
-        c1, c2: Finger contacts in {O}, shape (3,), metres.
-        n1, n2: Inward unit normals at the contacts, shape (3,).
+        c1: Finger 1 contact in {O}, shape (3,), metres.
+        n1: Inward unit normal at ``c1``, shape (3,).
+        c2: Finger 2 contact in {O}, shape (3,), metres.
+        n2: Inward unit normal at ``c2``, shape (3,).
         l: Unit task direction in {O}, shape (3,).
         env_points: Environment contact points, shape (K, 3), or ``None``.
         env_normals: Their inward unit normals, shape (K, 3), or ``None``.

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 
 
-class SolveStatus(str, Enum):
+class SolveStatus(StrEnum):
     """Outcome of one SOCP solve, shared by the cvxpy reference and the fast path.
 
     ``optimal`` and ``optimal_inaccurate`` carry an eta; ``infeasible`` means the grasp cannot

@@ -71,9 +71,10 @@ def test_gravity_box_with_tilted_up(rng):
 
 def test_min_area_rectangle_square_rotated():
     ang = 0.3
-    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float) @ np.array(
-        [[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]]
-    ).T
+    corners = (
+        np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float)
+        @ np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]]).T
+    )
     rect = min_area_rectangle(np.vstack([corners, [[0, 0], [0.5, 0.2]]]))
     np.testing.assert_allclose(rect.extents, [2, 2], atol=1e-12)
     np.testing.assert_allclose(rect.center, [0, 0], atol=1e-12)

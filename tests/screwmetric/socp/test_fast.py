@@ -101,7 +101,8 @@ def test_empty_batch_and_bad_shapes():
 
 
 @pytest.mark.parametrize(
-    "changes", [{"mu": 0.0}, {"mu_env": -1.0}, {"e_r": 0.0}, {"f_max": float("inf")}, {"mass": -0.1}, {"gravity": (0, 0)}]
+    "changes",
+    [{"mu": 0.0}, {"mu_env": -1.0}, {"e_r": 0.0}, {"f_max": float("inf")}, {"mass": -0.1}, {"gravity": (0, 0)}],
 )
 def test_bad_params_raise(changes):
     with pytest.raises(InvalidMetricParamsError) as info:

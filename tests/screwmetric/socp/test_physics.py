@@ -78,20 +78,30 @@ def test_small_torsion_radius_makes_off_com_grasps_infeasible():
 
 def test_eta_falls_as_mass_rises():
     masses = (0.1, 0.3, 0.5, 0.8, 1.2)
-    for inst in (grasp(0.01, 0.02, [1, 0, 0]), grasp(0.0, 0.0, [0, 1, 0]), grasp(0.02, -0.05, [0.6, 0.0, 0.8])):
+    for inst in (grasp(0.01, 0.02, [1, 0, 0]), grasp(0.0, 0.0, [0, 1, 0]), grasp(0.0, -0.05, [0.6, 0.0, 0.8])):
         etas = [solve_fast(inst, MetricParams(mass=m)).eta for m in masses]
         assert all(e is not None for e in etas)
         assert np.all(np.diff(etas) < 0), etas
-    # Over random screws and grasps without environment contacts: never rises, and a pair that
-    # is infeasible stays infeasible when heavier.
-    for s in random_instances(60, seed=21):
+    # Over random screws and grasps without environment contacts: wherever gravity's moment
+    # about the grasp, ((com - c) x g) . l, does not help the motion, eta never rises with mass,
+    # and a pair that is infeasible stays infeasible when heavier.
+    checked = helped_and_rose = 0
+    for s in random_instances(150, seed=21):
         if s.instance.n_env:
             continue
         results = [solve_fast(s.instance, MetricParams(mass=m)) for m in masses]
         etas = [r.eta for r in results if r.eta is not None]
-        assert np.all(np.diff(etas) <= 1e-7)
-        feasible = [r.status.is_feasible for r in results]
-        assert feasible == sorted(feasible, reverse=True)
+        gravity_help = np.cross(-s.instance.contacts.mean(0), [0.0, 0.0, -9.81]) @ s.instance.direction
+        if gravity_help <= 0:
+            checked += 1
+            assert np.all(np.diff(etas) <= 1e-7), etas
+            feasible = [r.status.is_feasible for r in results]
+            assert feasible == sorted(feasible, reverse=True)
+        elif np.any(np.diff(etas) > 1e-7):
+            helped_and_rose += 1
+    assert checked >= 30
+    # Where the weight turns the object the way the task wants, a heavier object helps.
+    assert helped_and_rose > 0
 
 
 def test_table_contacts_let_weight_add_friction():

@@ -1,0 +1,39 @@
+# screwgrasp service image: CPU only, non-root, the service as entrypoint.
+#   docker build -t screwgrasp .
+#   docker run --rm -p 8000:8000 -p 50051:50051 screwgrasp
+FROM python:3.11-slim-bookworm
+
+# The CPU build of torch (PyPI's default wheel is the multi-GB CUDA build).
+ARG TORCH_INDEX_URL=https://download.pytorch.org/whl/cpu
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1
+
+# libusb-1.0-0: open3d's import needs it; libgomp1: OpenMP runtime of open3d and torch.
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends libusb-1.0-0 libgomp1 \
+    && rm -rf /var/lib/apt/lists/*
+
+WORKDIR /app
+COPY constraints.txt ./
+RUN pip install --index-url "${TORCH_INDEX_URL}" torch==2.13.0 \
+    && pip install -c constraints.txt open3d-cpu
+
+COPY pyproject.toml README.md ./
+COPY screwmetric ./screwmetric
+COPY models ./models
+COPY service ./service
+COPY sim_harness ./sim_harness
+COPY screwgrasp ./screwgrasp
+RUN pip install -c constraints.txt . \
+    && useradd --create-home --uid 10001 --shell /usr/sbin/nologin screwgrasp \
+    && mkdir -p /data && chown screwgrasp:screwgrasp /data
+
+USER screwgrasp
+EXPOSE 8000 50051
+HEALTHCHECK --interval=15s --timeout=3s --start-period=30s --retries=3 \
+    CMD python -c "import urllib.request,sys; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status == 200 else 1)"
+ENTRYPOINT ["screwgrasp"]
+CMD ["serve", "--host", "0.0.0.0", "--port", "8000", "--grpc-port", "50051"]

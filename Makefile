@@ -1,0 +1,47 @@
+# screwgrasp: the two commands a newcomer runs are `make demo` and `make test`.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PYTEST_ARGS ?=
+
+.PHONY: demo test test-all lint bench compose-config install clean help
+
+help:
+	@echo "make demo            install (when needed) and run the simulated end-to-end demo"
+	@echo "make test            install (when needed) and run the tests (slow ones skipped)"
+	@echo "make test-all        the tests, slow ones included"
+	@echo "make lint            ruff and mypy"
+	@echo "make bench           the SOCP benchmark (fast path vs cvxpy reference)"
+	@echo "make compose-config  validate docker-compose.yml"
+
+$(STAMP): pyproject.toml constraints.txt scripts/install.sh
+	scripts/install.sh $(VENV)
+	@touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/screwgrasp demo
+
+test: $(STAMP)
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+test-all: $(STAMP)
+	$(PY) -m pytest -m "slow or not slow" $(PYTEST_ARGS)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy screwmetric screwgrasp service models sim_harness
+
+bench: $(STAMP)
+	$(VENV)/bin/screwgrasp bench socp --n 200 --json
+
+compose-config:
+	@if command -v docker-compose >/dev/null 2>&1; then docker-compose -f docker-compose.yml config -q; \
+	elif docker compose version >/dev/null 2>&1; then docker compose -f docker-compose.yml config -q; \
+	else echo "no docker-compose: apt-get install docker-compose (Debian) to validate the file" >&2; exit 1; fi
+	@echo "docker-compose.yml: valid"
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
