@@ -1,7 +1,7 @@
 """``screwgrasp demo``: the simulated end-to-end study on embedded defaults.
 
 The demo runs the service, the PyBullet harness and the FGE worker together (issue #7). Until
-those parts exist the command says so plainly and exits with status 1; it never fakes output.
+those parts exist the command says so plainly and exits with status 1, printing no results.
 """
 
 from __future__ import annotations

@@ -101,12 +101,27 @@ class GraspInstance(NamedTuple):
         return int(self.env_points.shape[0])
 
 
-def _unit_rows(values: ArrayLike, field_name: str, count: int | None) -> Array:
-    arr = np.asarray(values, dtype=np.float64).reshape(-1, 3) if np.size(values) else np.zeros((0, 3))
-    if count is not None and arr.shape[0] != count:
-        raise InvalidInputError(f"{field_name} must have {count} rows of 3, got shape {arr.shape}", field=field_name)
+def _points(values: ArrayLike, field_name: str, count: int | None) -> Array:
+    """``values`` as a finite (K, 3) array (K = ``count`` when given); empty input gives (0, 3)."""
+    try:
+        arr = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{field_name} must be rows of 3 numbers", field=field_name) from exc
+    if arr.size == 0:
+        arr = np.zeros((0, 3))
+    if arr.ndim != 2 or arr.shape[1] != 3 or (count is not None and arr.shape[0] != count):
+        rows = "" if count is None else f"{count} "
+        raise InvalidInputError(
+            f"{field_name} must be {rows}rows of 3 numbers, got shape {arr.shape}", field=field_name
+        )
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError(f"{field_name} must be finite", field=field_name)
+    return arr
+
+
+def _unit_rows(values: ArrayLike, field_name: str, count: int | None) -> Array:
+    """:func:`_points`, then each row normalised if its norm is within 1e-3 of 1 (refused otherwise)."""
+    arr = _points(values, field_name, count)
     norms = np.linalg.norm(arr, axis=1)
     if np.any(np.abs(norms - 1.0) > UNIT_TOLERANCE):
         raise InvalidInputError(
@@ -115,15 +130,6 @@ def _unit_rows(values: ArrayLike, field_name: str, count: int | None) -> Array:
             field=field_name,
         )
     return arr / norms[:, None] if arr.size else arr
-
-
-def _points(values: ArrayLike, field_name: str, count: int | None) -> Array:
-    arr = np.asarray(values, dtype=np.float64).reshape(-1, 3) if np.size(values) else np.zeros((0, 3))
-    if count is not None and arr.shape[0] != count:
-        raise InvalidInputError(f"{field_name} must have {count} rows of 3, got shape {arr.shape}", field=field_name)
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{field_name} must be finite", field=field_name)
-    return arr
 
 
 def make_instance(
@@ -153,8 +159,8 @@ def make_instance(
         InvalidInputError: a shape is wrong, a value not finite or a direction not unit.
         InvalidScrewError: ``l`` is not unit.
     """
-    contacts = _points(np.stack([np.asarray(c1, float), np.asarray(c2, float)]), "contacts", 2)
-    normals = _unit_rows(np.stack([np.asarray(n1, float), np.asarray(n2, float)]), "normals", 2)
+    contacts = _points([c1, c2], "contacts", 2)
+    normals = _unit_rows([n1, n2], "normals", 2)
     direction = normalize_direction(l, field="l")
     env_p = _points(env_points if env_points is not None else np.zeros((0, 3)), "env.point", None)
     env_n = _unit_rows(env_normals if env_normals is not None else np.zeros((0, 3)), "env.normal", env_p.shape[0])

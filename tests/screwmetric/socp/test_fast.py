@@ -108,3 +108,20 @@ def test_bad_params_raise(changes):
     with pytest.raises(InvalidMetricParamsError) as info:
         MetricParams(**changes)
     assert info.value.field == next(iter(changes))
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ([0, 0, 0, 0], [0, 1, 0], [0, 0, 0], [0, -1, 0], [1, 0, 0]),  # a 4-vector contact
+        ([0, 0, 0], [0, 2, 0], [0, 0, 0], [0, -1, 0], [1, 0, 0]),  # non-unit normal
+        ([0, 0, np.inf], [0, 1, 0], [0, 0, 0], [0, -1, 0], [1, 0, 0]),  # not finite
+    ],
+)
+def test_make_instance_refuses_bad_vectors(args):
+    from screwmetric.socp import make_instance
+
+    with pytest.raises(InvalidInputError):
+        make_instance(*args)
+    with pytest.raises(InvalidInputError):
+        make_instance([0, 0, 0], [0, 1, 0], [0, 0, 0], [0, -1, 0], [1, 0, 0], [[0, 0, 0]], [[0, 0, 1], [0, 0, 1]])
