@@ -6,8 +6,10 @@ import typer
 
 from screwgrasp.cli.bench import bench_app
 from screwgrasp.cli.cloud import cloud_app
+from screwgrasp.cli.datagen import datagen
 from screwgrasp.cli.demo import demo
 from screwgrasp.cli.metric import metric
+from screwgrasp.cli.model import model_app, train
 
 app = typer.Typer(
     name="screwgrasp",
@@ -18,6 +20,9 @@ app = typer.Typer(
 )
 app.command("metric")(metric)
 app.command("demo")(demo)
+app.command("datagen")(datagen)
+app.command("train")(train)
+app.add_typer(model_app, name="model")
 app.add_typer(bench_app, name="bench")
 app.add_typer(cloud_app, name="cloud")
 

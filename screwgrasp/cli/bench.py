@@ -30,3 +30,23 @@ def bench_socp(
         return
     for key, value in result.to_dict().items():
         typer.echo(f"{key:>22}: {value:.6g}" if isinstance(value, float) else f"{key:>22}: {value}")
+
+
+@bench_app.command("network")
+def bench_network(
+    pairs: Annotated[int, typer.Option("--pairs", min=1, help="Contact pairs per call.")] = 1000,
+    model: Annotated[str, typer.Option("--model", help="Shipped model name.")] = "v2",
+    repeats: Annotated[int, typer.Option("--repeats", min=10, help="Timed calls.")] = 300,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
+) -> None:
+    """Time the metric network's inference on a batch of contact pairs (median over repeats)."""
+    from screwgrasp.benchmarks.network import run_network_benchmark
+    from screwgrasp.cli.output import reported_errors
+
+    with reported_errors(as_json):
+        result = run_network_benchmark(model=model, pairs=pairs, repeats=repeats)
+    if as_json:
+        print_json(result.to_dict())
+        return
+    for key, value in result.to_dict().items():
+        typer.echo(f"{key:>10}: {value:.4g}" if isinstance(value, float) else f"{key:>10}: {value}")

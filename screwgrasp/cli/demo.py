@@ -11,7 +11,7 @@ import typer
 #: The parts the demo runs, in pipeline order, and whether each is built.
 DEMO_PARTS = (
     ("geometry and the SOCP metric", True),
-    ("training data and the metric network", False),
+    ("training data and the metric network", True),
     ("planner (region, poses, FGE)", False),
     ("HTTP + gRPC service and client", False),
     ("FGE worker on Dask", False),
@@ -25,7 +25,8 @@ def demo() -> None:
     for name, built in DEMO_PARTS:
         typer.echo(f"  [{'x' if built else ' '}] {name}", err=True)
     typer.echo(
-        "What works today: `screwgrasp metric`, `screwgrasp bench socp`, `screwgrasp cloud info` (README.md).",
+        "What works today: `screwgrasp metric`, `datagen`, `train`, `model info|eval`, "
+        "`bench socp|network`, `cloud info` (README.md).",
         err=True,
     )
     raise typer.Exit(code=1)

@@ -6,6 +6,7 @@ Everything is expressed in the object frame {O} (DESIGN.md section 2): origin at
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
 
@@ -101,7 +102,7 @@ class GraspInstance(NamedTuple):
         return int(self.env_points.shape[0])
 
 
-def _points(values: ArrayLike, field_name: str, count: int | None) -> Array:
+def _points(values: ArrayLike | Sequence[ArrayLike], field_name: str, count: int | None) -> Array:
     """``values`` as a finite (K, 3) array (K = ``count`` when given); empty input gives (0, 3)."""
     try:
         arr = np.asarray(values, dtype=np.float64)
@@ -119,7 +120,7 @@ def _points(values: ArrayLike, field_name: str, count: int | None) -> Array:
     return arr
 
 
-def _unit_rows(values: ArrayLike, field_name: str, count: int | None) -> Array:
+def _unit_rows(values: ArrayLike | Sequence[ArrayLike], field_name: str, count: int | None) -> Array:
     """:func:`_points`, then each row normalised if its norm is within 1e-3 of 1 (refused otherwise)."""
     arr = _points(values, field_name, count)
     norms = np.linalg.norm(arr, axis=1)

@@ -1,0 +1,1 @@
+"""Training data for the metric network: cuboids, task screws, SOCP labels, Parquet chunks on Dask."""

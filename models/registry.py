@@ -1,0 +1,108 @@
+"""Shipped weights: model cards, checksums, and loading a model by name for scoring.
+
+Weights live in ``models/weights/NAME/`` as ``model.safetensors`` (no pickle) with ``card.json``;
+the card records the sha256 of the weights, and :func:`load_model` refuses a file whose checksum
+does not match. The planner loads :data:`DEFAULT_MODEL` unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from safetensors import safe_open
+from safetensors.torch import load_file
+
+from models.network import MetricNet, NetworkConfig, fuse_for_inference
+from models.train import CARD_FILE, WEIGHTS_FILE, file_sha256
+from screwmetric.errors import ScrewGraspError
+
+WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+#: The model the planner uses by default: trained on every screw family (docs/network.md).
+DEFAULT_MODEL = "v2"
+
+
+class ModelError(ScrewGraspError):
+    """A model is unknown, or its weights are missing or do not match their card (HTTP 500)."""
+
+    code = "model_error"
+    http_status = 500
+
+
+class ModelChecksumError(ModelError):
+    """The weights' sha256 differs from the one in the model card."""
+
+    code = "model_checksum_mismatch"
+
+
+@dataclass(frozen=True)
+class LoadedModel:
+    """A shipped model ready to score.
+
+    Attributes:
+        name: Model name (its directory).
+        card: The model card.
+        module: Eval-mode network with BatchNorm folded into the linear layers.
+    """
+
+    name: str
+    card: dict[str, Any]
+    module: torch.nn.Module
+
+    def score(self, features: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Scores in [0, 1] for (N, 12) float32 features ``[c_1, c_2, l, m]`` in {O}, shape (N,)."""
+        with torch.inference_mode():
+            out: NDArray[np.float32] = self.module(torch.from_numpy(np.ascontiguousarray(features, np.float32))).numpy()
+        return out
+
+
+def available_models(weights_dir: Path = WEIGHTS_DIR) -> list[str]:
+    """Names of the models with a card in ``weights_dir``, sorted."""
+    return sorted(p.parent.name for p in weights_dir.glob(f"*/{CARD_FILE}"))
+
+
+def load_card(name: str, weights_dir: Path = WEIGHTS_DIR) -> dict[str, Any]:
+    """The model card of ``name``.
+
+    Raises:
+        ModelError: no such model.
+    """
+    path = weights_dir / name / CARD_FILE
+    if not path.is_file():
+        raise ModelError(
+            f"unknown model {name!r}; available: {', '.join(available_models(weights_dir)) or 'none'}",
+            field="model",
+        )
+    card: dict[str, Any] = json.loads(path.read_text())
+    return card
+
+
+def load_model(name: str = DEFAULT_MODEL, weights_dir: Path = WEIGHTS_DIR) -> LoadedModel:
+    """Load a shipped model after checking its weights against the card's sha256.
+
+    Raises:
+        ModelError: unknown model or missing weights.
+        ModelChecksumError: the weights' checksum does not match the card.
+    """
+    card = load_card(name, weights_dir)
+    weights = weights_dir / name / card.get("weights_file", WEIGHTS_FILE)
+    if not weights.is_file():
+        raise ModelError(f"model {name!r}: weights file {weights.name} is missing", field="model")
+    digest = file_sha256(weights)
+    if digest != card.get("sha256"):
+        raise ModelChecksumError(
+            f"model {name!r}: weights sha256 {digest[:12]}... does not match its card "
+            f"({str(card.get('sha256'))[:12]}...); reinstall the weights or retrain",
+            field="model",
+        )
+    with safe_open(str(weights), framework="pt") as handle:
+        meta = handle.metadata() or {}
+    config = NetworkConfig(**json.loads(meta.get("network", "{}")))
+    net = MetricNet(config)
+    net.load_state_dict(load_file(str(weights)))
+    return LoadedModel(name, card, fuse_for_inference(net.eval()))

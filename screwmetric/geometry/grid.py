@@ -1,0 +1,73 @@
+"""Antipodal contact grids on a pair of opposite box faces, in the object frame {O}.
+
+The contact faces are the ``-y`` and ``+y`` faces of a box centred at the origin of {O} with
+extents ``(dx, dy, dz)``. Contact ``c_1`` lies on the ``-y`` face with inward normal ``+y`` and
+its mirror ``c_2`` on the ``+y`` face with inward normal ``-y``. The grid is regular over the
+face's ``(x, z)`` rectangle, corners included, with spacing as close to ``pitch`` as fits.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from screwmetric.errors import InvalidInputError
+
+Array = NDArray[np.float64]
+
+#: Inward normals of c_1 (on the -y face) and c_2 (on the +y face), shape (2, 3).
+CONTACT_NORMALS = np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+class FaceGrid(NamedTuple):
+    """A grid of antipodal contact pairs.
+
+    Attributes:
+        xs: Grid coordinates along x, shape (nx,), metres.
+        zs: Grid coordinates along z, shape (nz,), metres.
+        contacts: Pairs ``(c_1, c_2)`` in {O}, shape (nx * nz, 2, 3); row ``i * nz + j`` is
+            ``(xs[i], zs[j])``.
+        normals: Inward normals, shape (nx * nz, 2, 3) (the same for every pair).
+    """
+
+    xs: Array
+    zs: Array
+    contacts: Array
+    normals: Array
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(nx, nz)``."""
+        return int(self.xs.shape[0]), int(self.zs.shape[0])
+
+
+def face_grid(extents: ArrayLike, pitch: float) -> FaceGrid:
+    """Regular antipodal grid over the ``+-y`` faces of a box.
+
+    Args:
+        extents: Box sizes ``(dx, dy, dz)`` in {O}, metres, all > 0.
+        pitch: Wanted spacing, metres, > 0; the actual spacing is ``d / round(d / pitch)`` per axis
+            (at least 2 points per axis).
+
+    Returns:
+        The grid.
+
+    Raises:
+        InvalidInputError: a non-positive extent or pitch.
+    """
+    ext = np.asarray(extents, dtype=np.float64)
+    if ext.shape != (3,) or not np.all(np.isfinite(ext)) or np.any(ext <= 0):
+        raise InvalidInputError(f"extents must be 3 positive numbers, got {ext.tolist()}", field="extents")
+    if not (np.isfinite(pitch) and pitch > 0):
+        raise InvalidInputError(f"grid pitch must be > 0 m, got {pitch}", field="grid_pitch")
+    dx, dy, dz = ext
+    xs = np.linspace(-dx / 2, dx / 2, max(2, round(dx / pitch) + 1))
+    zs = np.linspace(-dz / 2, dz / 2, max(2, round(dz / pitch) + 1))
+    mesh_x, mesh_z = np.meshgrid(xs, zs, indexing="ij")
+    gx, gz = mesh_x.ravel(), mesh_z.ravel()
+    c1 = np.stack([gx, np.full_like(gx, -dy / 2), gz], axis=1)
+    c2 = np.stack([gx, np.full_like(gx, dy / 2), gz], axis=1)
+    contacts = np.stack([c1, c2], axis=1)
+    return FaceGrid(xs, zs, contacts, np.broadcast_to(CONTACT_NORMALS, contacts.shape).copy())

@@ -1,0 +1,58 @@
+"""The Dask run: Parquet chunks, resume, refusal to mix settings, summary."""
+
+import json
+
+import pyarrow.parquet as pq
+import pytest
+
+from models.data.generate import chunk_path, generate_dataset, load_dataset
+from screwmetric.errors import InvalidInputError
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("v2")
+    summary = generate_dataset("v2", out, cuboids=3, draws=1, seed=5, workers=2, progress=False)
+    return out, summary
+
+
+def test_writes_one_chunk_per_cuboid_and_a_summary(small_run):
+    out, summary = small_run
+    assert summary.cuboids == 3 and summary.generated == 3 and summary.skipped == 0
+    assert sorted(p.name for p in out.glob("chunk-*.parquet")) == [f"chunk-0000{i}.parquet" for i in range(3)]
+    assert summary.points == sum(pq.ParquetFile(chunk_path(out, i)).metadata.num_rows for i in range(3))
+    assert summary.solves > 0 and summary.solves_per_s > 0
+    assert 0.0 < summary.infeasible_fraction < 1.0
+    assert json.loads((out / "manifest.json").read_text())["cuboids"] == 3
+    assert not list(out.glob("*.tmp"))
+
+
+def test_rerun_skips_finished_chunks_and_redoes_only_missing_ones(small_run):
+    out, first = small_run
+    again = generate_dataset("v2", out, cuboids=3, draws=1, seed=5, workers=1, progress=False)
+    assert again.generated == 0 and again.skipped == 3 and again.solves == 0
+    before = pq.read_table(chunk_path(out, 1)).to_pydict()
+    untouched = chunk_path(out, 0).stat().st_mtime_ns
+    chunk_path(out, 1).unlink()
+    redo = generate_dataset("v2", out, cuboids=3, draws=1, seed=5, workers=1, progress=False)
+    assert redo.generated == 1 and redo.points == first.points
+    assert chunk_path(out, 0).stat().st_mtime_ns == untouched
+    after = pq.read_table(chunk_path(out, 1)).to_pydict()
+    assert after["c1_x"] == before["c1_x"] and after["group"] == before["group"]
+
+
+def test_other_settings_in_the_same_directory_are_refused(small_run):
+    out, _ = small_run
+    with pytest.raises(InvalidInputError, match="other settings"):
+        generate_dataset("v2", out, cuboids=3, draws=2, seed=5, progress=False)
+
+
+def test_load_dataset_keys_are_unique_across_families(small_run, tmp_path):
+    out, _ = small_run
+    v1 = tmp_path / "v1"
+    generate_dataset("v1", v1, cuboids=1, draws=1, seed=5, workers=1, progress=False)
+    data = load_dataset([out, v1])
+    assert {k.split(":")[0] for k in data["cuboid_key"]} == {"v1", "v2"}
+    assert "v1:0" in set(data["cuboid_key"]) and "v2:0" in set(data["cuboid_key"])
+    with pytest.raises(InvalidInputError):
+        load_dataset([tmp_path / "empty"])
