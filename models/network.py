@@ -94,42 +94,49 @@ class MetricNet(nn.Module):
 def fuse_for_inference(model: MetricNet) -> nn.Module:
     """An equivalent eval-mode module with each BatchNorm folded into its Linear layer.
 
-    ``bn(W x + b) = (g / s) * (W x + b - mu) + beta`` is one affine map, so inference runs 8
-    matrix products and no normalisation. Numerically identical to ``model.eval()`` to ~1e-6.
+    ``bn(W x + b) = (g / s) * (W x + b - mu) + beta`` is one affine map, and so is the input
+    standardisation, so inference runs 9 fused multiply-adds (``addmm``) and nothing else. Equal to
+    ``model.eval()`` to ~1e-6. Call it under ``torch.inference_mode()``.
     """
     return _FusedMetricNet(model)
 
 
 class _FusedMetricNet(nn.Module):
-    feature_mean: torch.Tensor
-    feature_std: torch.Tensor
+    """Inference form: BatchNorm and the input standardisation folded into the linear layers.
+
+    Layer k computes ``relu(h W_k^T + b_k)`` with one ``addmm``; the first layer absorbs
+    ``(x - mean) / std``. Gradients are not supported (use :class:`MetricNet` to train).
+    """
 
     def __init__(self, model: MetricNet) -> None:
         super().__init__()
         model = model.eval()
         self.skip = model.config.skip_every
-        self.register_buffer("feature_mean", model.feature_mean.detach().clone())
-        self.register_buffer("feature_std", model.feature_std.detach().clone())
-        fused = []
-        for linear, norm in zip(model.linears, model.norms, strict=True):
-            assert isinstance(linear, nn.Linear) and isinstance(norm, nn.BatchNorm1d)
-            assert norm.running_var is not None and norm.running_mean is not None
-            scale = norm.weight.detach() / torch.sqrt(norm.running_var + norm.eps)
-            layer = nn.Linear(linear.in_features, linear.out_features)
-            with torch.no_grad():
-                layer.weight.copy_(linear.weight.detach() * scale[:, None])
-                layer.bias.copy_((linear.bias.detach() - norm.running_mean) * scale + norm.bias.detach())
-            fused.append(layer)
-        self.linears = nn.ModuleList(fused)
-        self.head = model.head
+        weights, biases = [], []
+        with torch.no_grad():
+            for k, (linear, norm) in enumerate(zip(model.linears, model.norms, strict=True)):
+                assert isinstance(linear, nn.Linear) and isinstance(norm, nn.BatchNorm1d)
+                assert norm.running_var is not None and norm.running_mean is not None
+                scale = norm.weight / torch.sqrt(norm.running_var + norm.eps)
+                w = linear.weight * scale[:, None]
+                b = (linear.bias - norm.running_mean) * scale + norm.bias
+                if k == 0:  # fold (x - mean) / std
+                    w = w / model.feature_std
+                    b = b - w @ model.feature_mean
+                weights.append(w.t().contiguous())
+                biases.append(b.clone())
+            self.head_weight = model.head.weight.detach().t().contiguous()
+            self.head_bias = model.head.bias.detach().clone()
+        self.weights = weights
+        self.biases = biases
         self.eval()
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
-        h = (features - self.feature_mean) / self.feature_std
+        h = features
         history: list[torch.Tensor] = []
-        for k, linear in enumerate(self.linears):
-            h = torch.relu(linear(h))
+        for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            h = torch.addmm(b, h, w).relu_()
             if k >= self.skip and (k - self.skip) % self.skip == 0:
-                h = h + history[k - self.skip]
+                h = h.add_(history[k - self.skip])
             history.append(h)
-        return torch.sigmoid(self.head(h)).squeeze(-1)
+        return torch.sigmoid(torch.addmm(self.head_bias, h, self.head_weight)).squeeze(-1)

@@ -2,9 +2,28 @@
 
 from __future__ import annotations
 
+import numpy as np
+
+from screwmetric.errors import InvalidScrewError
+from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
+from screwmetric.geometry.se3 import pose_from_matrix
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
-from service.schemas import MetricRequest, MetricResponse
+from service.planner.gripper import Gripper
+from service.planner.types import EnvContact, PlanOptions, PlanResult
+from service.schemas import (
+    BoundingBoxOut,
+    ContactFacesOut,
+    GridCellOut,
+    MetricRequest,
+    MetricResponse,
+    PlanParams,
+    PlanResponse,
+    PoseFrameOut,
+    PoseOut,
+    RegionOut,
+    ScrewIn,
+)
 
 
 def metric_request_to_domain(request: MetricRequest) -> tuple[GraspInstance, MetricParams]:
@@ -37,3 +56,112 @@ def metric_request_to_domain(request: MetricRequest) -> tuple[GraspInstance, Met
 def metric_result_to_wire(result: MetricResult) -> MetricResponse:
     """The wire form of a metric result."""
     return MetricResponse.model_validate(result.to_dict())
+
+
+def screw_to_domain(screw: ScrewIn) -> Screw:
+    """The validated screw of ``{axis, point}`` or ``{l, m}``.
+
+    Raises:
+        InvalidScrewError: neither or both forms given, or the line is invalid.
+    """
+    given = {name for name in ("axis", "point", "l", "m") if getattr(screw, name) is not None}
+    if given == {"axis", "point"} and screw.axis is not None and screw.point is not None:
+        return screw_from_axis_point(screw.axis, screw.point)
+    if given == {"l", "m"} and screw.l is not None and screw.m is not None:
+        return screw_from_plucker(screw.l, screw.m)
+    raise InvalidScrewError(
+        f"give the screw as {{axis, point}} or as {{l, m}}; got {sorted(given) or 'nothing'}", field="screw"
+    )
+
+
+def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
+    """The screw and planner options of a plan request (everything but the points)."""
+    screw = screw_to_domain(params.screw)
+    options = PlanOptions(
+        up=(params.up[0], params.up[1], params.up[2]),
+        bbox_method=params.bbox_method,
+        grid_pitch=params.grid_pitch,
+        threshold=params.threshold,
+        max_poses=params.max_poses,
+        gripper=Gripper(**params.gripper.model_dump()),
+        scorer=params.scorer,
+        heuristic=params.heuristic,
+        certify=params.certify,
+        include_grid=params.include_grid,
+        env_contacts=tuple(
+            EnvContact((e.point[0], e.point[1], e.point[2]), (e.normal[0], e.normal[1], e.normal[2]))
+            for e in params.env_contacts
+        ),
+    )
+    return screw, options
+
+
+def _frame(matrix: np.ndarray) -> PoseFrameOut:
+    pose = pose_from_matrix(matrix)
+    return PoseFrameOut(
+        position=pose.position.tolist(), quaternion_xyzw=pose.quaternion_xyzw.tolist(), matrix=matrix.tolist()
+    )
+
+
+def plan_result_to_wire(result: PlanResult, frame_id: str, bbox_method: str = "gravity") -> PlanResponse:
+    """The response body of a plan (DESIGN.md section 8), everything in the request frame."""
+    box = result.bounding_box
+    poses = []
+    for p in result.poses:
+        pose = pose_from_matrix(p.matrix)
+        pre = pose_from_matrix(p.pregrasp_matrix)
+        poses.append(
+            PoseOut(
+                rank=p.rank,
+                score=p.score,
+                position=pose.position.tolist(),
+                quaternion_xyzw=pose.quaternion_xyzw.tolist(),
+                matrix=p.matrix.tolist(),
+                pregrasp_position=pre.position.tolist(),
+                pregrasp_quaternion_xyzw=pre.quaternion_xyzw.tolist(),
+                approach=p.approach.tolist(),
+                closing=p.closing.tolist(),
+                width=p.width,
+                contacts=p.contacts.tolist(),
+                approach_face=p.approach_face,
+                faces=p.faces,
+                certificate=None if p.certificate is None else metric_result_to_wire(p.certificate),
+            )
+        )
+    return PlanResponse(
+        frame_id=frame_id,
+        conventions=CONVENTIONS,
+        object_frame=_frame(result.object_frame),
+        bounding_box=BoundingBoxOut(
+            method=bbox_method, center=box.center.tolist(), rotation=box.rotation.tolist(), extents=box.extents.tolist()
+        ),
+        contact_faces=[
+            ContactFacesOut(
+                index=f.index,
+                normal=f.frame.rotation[:, 1].tolist(),
+                width=f.width,
+                grid_shape=list(f.grid_shape),
+                object_frame=_frame(f.frame.transform()),
+            )
+            for f in result.contact_faces
+        ],
+        grid=[
+            GridCellOut(faces=c.faces, ci=c.ci, cj=c.cj, score=c.score, occupied=c.occupied, center=c.center.tolist())
+            for c in result.grid
+        ],
+        region=RegionOut(indices=result.region_indices.tolist(), scores=result.region_scores.tolist()),
+        poses=poses,
+        gripper=result.gripper.to_dict(),
+        scorer=result.scorer,
+        model=result.model,
+        timing_ms=result.timing_ms,
+    )
+
+
+#: Conventions repeated in every plan response (DESIGN.md section 3).
+CONVENTIONS = {
+    "units": "metres, newtons, seconds, kilograms",
+    "frames": "right-handed; T = [[R, p], [0, 1]] maps TCP coordinates to the request frame",
+    "quaternion": "xyzw",
+    "tcp": "z = approach (into the object), y = closing direction, x = y x z; origin midway between the fingertips",
+}

@@ -86,3 +86,140 @@ class MetricResponse(WireModel):
         "numerical_error",
     ]
     forces: ForcesOut | None
+
+
+# --- planning --------------------------------------------------------------------------------
+
+Vec4 = Annotated[list[float], Field(min_length=4, max_length=4)]
+Mat4 = Annotated[list[Vec4], Field(min_length=4, max_length=4)]
+Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
+
+
+class ScrewIn(WireModel):
+    """The task screw in the request frame: ``{axis, point}`` or ``{l, m}`` (DESIGN.md section 3)."""
+
+    axis: Vec3 | None = Field(None, description="Unit direction l (with point).")
+    point: Vec3 | None = Field(None, description="Any point on the axis, metres (with axis).")
+    l: Vec3 | None = Field(None, description="Unit direction (with m).")
+    m: Vec3 | None = Field(None, description="Moment p x l, metres (with l).")
+
+
+class GripperIn(WireModel):
+    """A parallel-jaw gripper; every field defaults to the Franka Panda hand."""
+
+    name: str = "franka_panda_hand"
+    max_opening: float = Field(0.08, gt=0)
+    finger_depth: float = Field(0.045, gt=0)
+    finger_tip: float = Field(0.009, gt=0)
+    finger_width: float = Field(0.022, gt=0)
+    finger_thickness: float = Field(0.013, gt=0)
+    palm_length: float = Field(0.21, gt=0)
+    palm_width: float = Field(0.065, gt=0)
+    palm_height: float = Field(0.0584, gt=0)
+    tcp_offset: float = Field(0.1034, gt=0)
+    clearance: float = Field(0.005, gt=0)
+
+
+class PlanParams(WireModel):
+    """Plan parameters (everything of a plan request but the points)."""
+
+    frame_id: str = Field("base", description="Name of the request frame; poses are returned in it.")
+    screw: ScrewIn
+    up: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 1.0], description="Up in the request frame.")
+    bbox_method: Literal["gravity", "minimal", "pca"] = "gravity"
+    grid_pitch: float = Field(0.01, ge=0.001, le=0.1, description="Grid spacing, metres.")
+    threshold: float = Field(0.7, gt=0, le=1, description="Region threshold relative to the best occupied cell.")
+    max_poses: int = Field(10, ge=1, le=200)
+    scorer: Literal["network", "socp"] = "network"
+    heuristic: Literal["cells", "random"] = "cells"
+    certify: bool = False
+    include_grid: bool = False
+    env_contacts: list[EnvContactIn] = Field(default_factory=list, description="Environment contacts, request frame.")
+    gripper: GripperIn = Field(default_factory=GripperIn)
+
+
+class PlanRequest(PlanParams):
+    """``POST /v1/plan`` with a JSON body: the cloud as ``points`` [[x, y, z], ...] in metres."""
+
+    points: list[Vec3]
+
+
+class PoseFrameOut(WireModel):
+    """A rigid frame: position, quaternion (x, y, z, w) and the 4x4 matrix."""
+
+    position: Vec3
+    quaternion_xyzw: Vec4
+    matrix: Mat4
+
+
+class BoundingBoxOut(WireModel):
+    """The cloud's box in the request frame (rotation columns are the box axes)."""
+
+    method: str
+    center: Vec3
+    rotation: Mat3
+    extents: Vec3
+
+
+class ContactFacesOut(WireModel):
+    """A candidate pair of contact faces."""
+
+    index: int
+    normal: Vec3 = Field(description="The faces' normal (y of their object frame), request frame.")
+    width: float = Field(description="Distance between the faces, metres.")
+    grid_shape: list[int]
+    object_frame: PoseFrameOut
+
+
+class GridCellOut(WireModel):
+    """A grid cell: its indices on its face pair, normalised score, occupancy and centre."""
+
+    faces: int
+    ci: int
+    cj: int
+    score: float
+    occupied: bool
+    center: Vec3
+
+
+class RegionOut(WireModel):
+    """The ideal grasping region: indices into the request's points and their scores."""
+
+    indices: list[int]
+    scores: list[float]
+
+
+class PoseOut(WireModel):
+    """A ranked TCP pose in the request frame."""
+
+    rank: int
+    score: float
+    position: Vec3
+    quaternion_xyzw: Vec4
+    matrix: Mat4
+    pregrasp_position: Vec3
+    pregrasp_quaternion_xyzw: Vec4
+    approach: Vec3
+    closing: Vec3
+    width: float
+    contacts: list[Vec3]
+    approach_face: str
+    faces: int
+    certificate: MetricResponse | None = None
+
+
+class PlanResponse(WireModel):
+    """``POST /v1/plan`` response and ``screwgrasp plan --json`` output (DESIGN.md section 8)."""
+
+    frame_id: str
+    conventions: dict[str, str]
+    object_frame: PoseFrameOut
+    bounding_box: BoundingBoxOut
+    contact_faces: list[ContactFacesOut]
+    grid: list[GridCellOut]
+    region: RegionOut
+    poses: list[PoseOut]
+    gripper: dict[str, float | str]
+    scorer: str
+    model: str
+    timing_ms: dict[str, float]

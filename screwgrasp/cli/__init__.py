@@ -10,6 +10,7 @@ from screwgrasp.cli.datagen import datagen
 from screwgrasp.cli.demo import demo
 from screwgrasp.cli.metric import metric
 from screwgrasp.cli.model import model_app, train
+from screwgrasp.cli.plan import fge_app, plan
 
 app = typer.Typer(
     name="screwgrasp",
@@ -18,7 +19,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
+app.command("plan")(plan)
 app.command("metric")(metric)
+app.add_typer(fge_app, name="fge")
 app.command("demo")(demo)
 app.command("datagen")(datagen)
 app.command("train")(train)

@@ -37,12 +37,17 @@ def bench_network(
     pairs: Annotated[int, typer.Option("--pairs", min=1, help="Contact pairs per call.")] = 1000,
     model: Annotated[str, typer.Option("--model", help="Shipped model name.")] = "v2",
     repeats: Annotated[int, typer.Option("--repeats", min=10, help="Timed calls.")] = 300,
+    threads: Annotated[int | None, typer.Option("--threads", min=1, help="torch intra-op threads.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
 ) -> None:
     """Time the metric network's inference on a batch of contact pairs (median over repeats)."""
+    import torch
+
     from screwgrasp.benchmarks.network import run_network_benchmark
     from screwgrasp.cli.output import reported_errors
 
+    if threads:
+        torch.set_num_threads(threads)
     with reported_errors(as_json):
         result = run_network_benchmark(model=model, pairs=pairs, repeats=repeats)
     if as_json:
@@ -50,3 +55,26 @@ def bench_network(
         return
     for key, value in result.to_dict().items():
         typer.echo(f"{key:>10}: {value:.4g}" if isinstance(value, float) else f"{key:>10}: {value}")
+
+
+@bench_app.command("plan")
+def bench_plan(
+    points: Annotated[int, typer.Option("--points", min=100, help="Cloud size.")] = 20000,
+    runs: Annotated[int, typer.Option("--runs", min=50, help="Timed runs (at least 50).")] = 50,
+    model: Annotated[str, typer.Option("--model", help="Shipped model name.")] = "v2",
+    as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
+) -> None:
+    """Time the in-process planner on a synthetic box of N points (p50, p99, stage medians)."""
+    from screwgrasp.benchmarks.plan import run_plan_benchmark
+    from screwgrasp.cli.output import reported_errors
+
+    with reported_errors(as_json):
+        result = run_plan_benchmark(points=points, runs=runs, model=model)
+    if as_json:
+        print_json(result.to_dict())
+        return
+    typer.echo(
+        f"{result.points} points, {result.runs} runs ({result.model}): "
+        f"p50 {result.p50_ms:.2f} ms, p99 {result.p99_ms:.2f} ms"
+    )
+    typer.echo("stages (median ms): " + ", ".join(f"{k} {v:.2f}" for k, v in result.stages_ms.items()))

@@ -12,7 +12,7 @@ import typer
 DEMO_PARTS = (
     ("geometry and the SOCP metric", True),
     ("training data and the metric network", True),
-    ("planner (region, poses, FGE)", False),
+    ("planner (region, poses, FGE)", True),
     ("HTTP + gRPC service and client", False),
     ("FGE worker on Dask", False),
     ("PyBullet harness and the study", False),
@@ -25,8 +25,8 @@ def demo() -> None:
     for name, built in DEMO_PARTS:
         typer.echo(f"  [{'x' if built else ' '}] {name}", err=True)
     typer.echo(
-        "What works today: `screwgrasp metric`, `datagen`, `train`, `model info|eval`, "
-        "`bench socp|network`, `cloud info` (README.md).",
+        "What works today: `screwgrasp plan`, `fge eval`, `metric`, `datagen`, `train`, "
+        "`model info|eval`, `bench socp|network|plan`, `cloud info` (README.md).",
         err=True,
     )
     raise typer.Exit(code=1)

@@ -58,9 +58,8 @@ def validate_points(points: ArrayLike, *, min_points: int = 1, field: str = "poi
         raise InvalidPointsError(f"{field} must have shape (N, 3), got {pts.shape}", field=field)
     if pts.shape[0] < min_points:
         raise TooFewPointsError(f"{field} has {pts.shape[0]} points; at least {min_points} are needed", field=field)
-    finite = np.isfinite(pts).all(axis=1)
-    if not finite.all():
-        bad = int(np.flatnonzero(~finite)[0])
+    if not np.isfinite(pts).all():
+        bad = int(np.flatnonzero(~np.isfinite(pts).all(axis=1))[0])
         raise InvalidPointsError(
             f"{field} has NaN or Inf coordinates (first at row {bad}); drop invalid depth pixels before sending",
             field=field,
@@ -68,8 +67,15 @@ def validate_points(points: ArrayLike, *, min_points: int = 1, field: str = "poi
     return pts
 
 
+#: At most this many points (a fixed stride through the cloud) enter the principal axes.
+_AXES_SAMPLE = 4096
+
+
 def principal_thickness(points: Points) -> NDArray[np.float64]:
     """Extent of the cloud along its principal axes, largest first.
+
+    The axes come from the covariance of at most 4096 points taken at a fixed stride (the axes of
+    a large cloud do not need every point); the extents use every point.
 
     Args:
         points: Shape (N, 3), N >= 1.
@@ -77,10 +83,11 @@ def principal_thickness(points: Points) -> NDArray[np.float64]:
     Returns:
         Shape (3,), metres: ``max - min`` of the projections on the covariance eigenvectors.
     """
-    centred = points - points.mean(axis=0)
+    sample = points[:: max(1, points.shape[0] // _AXES_SAMPLE)]
+    centred = sample - sample.mean(axis=0)
     _, vecs = np.linalg.eigh(centred.T @ centred)
-    proj = centred @ vecs[:, ::-1]
-    return np.asarray(proj.max(axis=0) - proj.min(axis=0), dtype=np.float64)
+    proj = np.ascontiguousarray(vecs[:, ::-1].T) @ points.T  # (3, N): one contiguous row per axis
+    return np.asarray(proj.max(axis=1) - proj.min(axis=1), dtype=np.float64)
 
 
 def check_spans_volume(points: Points, *, field: str = "points") -> None:

@@ -122,6 +122,33 @@ class Rectangle2D(NamedTuple):
     extents: Vector
 
 
+#: Directions of the Akl-Toussaint prefilter (8, every 45 degrees), shape (8, 2).
+_OCTAGON = np.stack([np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 4)], axis=1)
+
+
+def _hull_candidates(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Drop the points strictly inside the octagon of extreme points (Akl-Toussaint).
+
+    They cannot be hull vertices, so the hull stays exact and Qhull sees a few hundred points
+    instead of 10^5.
+    """
+    if points.shape[0] < 64:
+        return points
+    proj = _OCTAGON @ points.T  # (8, N): rows contiguous, so the reductions below are fast
+    poly = points[np.argmax(proj, axis=1)]  # extreme point per direction, counter-clockwise
+    edges = np.roll(poly, -1, axis=0) - poly
+    keep = edges[:, 0] ** 2 + edges[:, 1] ** 2 > 0
+    poly, edges = poly[keep], edges[keep]
+    if poly.shape[0] < 3:
+        return points
+    # Inside = strictly left of every (counter-clockwise) edge: n_e . p > n_e . v_e, n_e = (-e_y, e_x).
+    normals = np.stack([-edges[:, 1], edges[:, 0]], axis=1)
+    offsets = np.sum(normals * poly, axis=1) + 1e-12
+    inside = np.all(normals @ points.T > offsets[:, None], axis=0)
+    kept: NDArray[np.float64] = points[~inside]
+    return kept
+
+
 def min_area_rectangle(points_2d: ArrayLike) -> Rectangle2D:
     """Minimum-area enclosing rectangle of planar points (rotating calipers on the hull).
 
@@ -141,7 +168,7 @@ def min_area_rectangle(points_2d: ArrayLike) -> Rectangle2D:
     """
     from scipy.spatial import ConvexHull, QhullError
 
-    pts = np.asarray(points_2d, dtype=np.float64)
+    pts = _hull_candidates(np.asarray(points_2d, dtype=np.float64))
     try:
         hull = pts[ConvexHull(pts).vertices]
     except (QhullError, ValueError) as exc:

@@ -47,7 +47,8 @@ def test_scores_are_deterministic_and_in_range():
     x = np.random.default_rng(0).uniform(-0.1, 0.1, (500, 12)).astype(np.float32)
     a, b = model.score(x), model.score(x)
     np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(model.score(x[:10]), a[:10])
+    # A row's score does not depend on its batch (up to float32 rounding of the BLAS blocking).
+    np.testing.assert_allclose(model.score(x[:10]), a[:10], atol=1e-6)
     assert np.all((a >= 0) & (a <= 1))
 
 

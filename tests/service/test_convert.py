@@ -41,3 +41,20 @@ def test_schema_refuses_bad_bodies(bad):
 def test_domain_validation_still_applies():
     with pytest.raises(InvalidScrewError):
         metric_request_to_domain(MetricRequest.model_validate({**BODY, "l": [0, 0, 3]}))
+
+
+def test_plan_request_refuses_unknown_fields_and_needs_one_screw_form():
+    from service.convert import plan_params_to_domain
+    from service.schemas import PlanRequest
+
+    points = [[0.0, 0.0, 0.0]] * 3
+    with pytest.raises(pydantic.ValidationError):
+        PlanRequest.model_validate({"points": points, "screw": {"axis": [0, 0, 1], "point": [0, 0, 0]}, "bogus": 1})
+    for screw in ({}, {"axis": [0, 0, 1]}, {"axis": [0, 0, 1], "point": [0, 0, 0], "l": [0, 0, 1], "m": [0, 0, 0]}):
+        req = PlanRequest.model_validate({"points": points, "screw": screw})
+        with pytest.raises(InvalidScrewError):
+            plan_params_to_domain(req)
+    req = PlanRequest.model_validate({"points": points, "screw": {"l": [0, 0, 1], "m": [0.1, 0, 0]}, "certify": True})
+    screw, options = plan_params_to_domain(req)
+    assert options.certify and options.gripper.max_opening == 0.08
+    assert screw.m.tolist() == [0.1, 0.0, 0.0]

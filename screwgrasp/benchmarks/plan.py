@@ -1,0 +1,62 @@
+"""``screwgrasp bench plan``: in-process planner latency on a synthetic box of N points."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from screwgrasp.benchmarks.scenes import box_scene
+from service.planner.pipeline import network_scorer, plan
+from service.planner.types import PlanOptions
+
+
+@dataclass(frozen=True)
+class PlanBenchmark:
+    """Measured planner latency.
+
+    Attributes:
+        points: Cloud size.
+        runs: Timed runs (after 5 warm-up runs).
+        model: Network used.
+        p50_ms: Median wall time of one ``plan`` call, ms.
+        p99_ms: 99th percentile, ms.
+        stages_ms: Median of each stage, ms.
+    """
+
+    points: int
+    runs: int
+    model: str
+    p50_ms: float
+    p99_ms: float
+    stages_ms: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form."""
+        return asdict(self)
+
+
+def run_plan_benchmark(points: int = 20000, runs: int = 50, model: str = "v2") -> PlanBenchmark:
+    """Time ``plan`` (network scorer, pivot with table contacts, defaults) on a 16 x 6 x 21 cm box."""
+    scene = box_scene(n=points, noise=0.001)
+    scorer = network_scorer(model)
+    options = PlanOptions(env_contacts=scene.env)
+    for _ in range(5):
+        plan(scene.points, scene.screw, options, scorer=scorer)
+    totals, stages = [], []
+    for _ in range(runs):
+        start = time.perf_counter()
+        result = plan(scene.points, scene.screw, options, scorer=scorer)
+        totals.append((time.perf_counter() - start) * 1e3)
+        stages.append(result.timing_ms)
+    keys = [k for k in stages[0] if k != "total"]
+    return PlanBenchmark(
+        points=points,
+        runs=runs,
+        model=model,
+        p50_ms=float(np.median(totals)),
+        p99_ms=float(np.percentile(totals, 99)),
+        stages_ms={k: float(np.median([s[k] for s in stages])) for k in keys},
+    )

@@ -1,0 +1,162 @@
+"""``screwgrasp plan`` and ``screwgrasp fge eval``: the planner on a cloud file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from screwgrasp.cli.output import print_json, reported_errors
+
+if TYPE_CHECKING:
+    from service.schemas import PlanParams
+
+fge_app = typer.Typer(help="FGE: how close the network's grasps come to the SOCP optimum.", no_args_is_help=True)
+
+Vec3Opt = tuple[float, float, float]
+CloudArg = Annotated[Path, typer.Argument(help="Cloud file (.ply, .pcd, .xyz, .npy), metres, request frame.")]
+AxisOpt = Annotated[Vec3Opt, typer.Option("--screw-axis", help="Unit direction of the task screw.")]
+PointOpt = Annotated[Vec3Opt, typer.Option("--screw-point", help="A point on the task screw, metres.")]
+UpOpt = Annotated[Vec3Opt, typer.Option("--up", help="Up direction in the cloud's frame.")]
+EnvOpt = Annotated[
+    list[str] | None,
+    typer.Option("--env-contact", help='Environment contact "PX PY PZ NX NY NZ" (point, inward normal); repeatable.'),
+]
+
+
+def _params(axis: Vec3Opt, point: Vec3Opt, up: Vec3Opt, env: list[str] | None, **extra: Any) -> PlanParams:
+    from screwmetric.errors import InvalidInputError
+    from service.schemas import EnvContactIn, PlanParams, ScrewIn
+
+    contacts = []
+    for text in env or []:
+        try:
+            values = [float(v) for v in text.replace(",", " ").split()]
+        except ValueError as exc:
+            raise InvalidInputError(f"--env-contact {text!r}: six numbers expected", field="env_contacts") from exc
+        if len(values) != 6:
+            raise InvalidInputError(f"--env-contact {text!r}: six numbers expected", field="env_contacts")
+        contacts.append(EnvContactIn(point=values[:3], normal=values[3:]))
+    return PlanParams(screw=ScrewIn(axis=list(axis), point=list(point)), up=list(up), env_contacts=contacts, **extra)
+
+
+def plan(
+    cloud: CloudArg,
+    screw_axis: AxisOpt,
+    screw_point: PointOpt,
+    up: UpOpt = (0.0, 0.0, 1.0),
+    env_contact: EnvOpt = None,
+    scorer: Annotated[str, typer.Option("--scorer", help="network (fast) or socp (exact, slow).")] = "network",
+    bbox: Annotated[str, typer.Option("--bbox", help="gravity, minimal or pca.")] = "gravity",
+    grid_pitch: Annotated[float, typer.Option("--grid-pitch", help="Grid spacing, metres.")] = 0.01,
+    threshold: Annotated[float, typer.Option("--threshold", help="Region threshold (relative).")] = 0.7,
+    max_poses: Annotated[int, typer.Option("--max-poses", help="Most poses returned.")] = 10,
+    heuristic: Annotated[str, typer.Option("--heuristic", help="cells or random.")] = "cells",
+    certify: Annotated[bool, typer.Option("--certify", help="Solve the SOCP for every pose.")] = False,
+    include_grid: Annotated[bool, typer.Option("--include-grid", help="Return every grid cell.")] = False,
+    frame_id: Annotated[str, typer.Option("--frame-id", help="Name of the cloud's frame.")] = "base",
+    model: Annotated[str, typer.Option("--model", help="Shipped network for the network scorer.")] = "v2",
+    as_json: Annotated[bool, typer.Option("--json", help="Print exactly the HTTP response body.")] = False,
+    rerun: Annotated[Path | None, typer.Option("--rerun", help="Write a Rerun recording (.rrd).")] = None,
+) -> None:
+    """Plan the ideal grasping region and ranked Panda poses for a task screw."""
+    from screwmetric.geometry import load_cloud
+    from service.convert import plan_params_to_domain, plan_result_to_wire
+    from service.planner.pipeline import network_scorer
+    from service.planner.pipeline import plan as run_plan
+
+    with reported_errors(as_json):
+        params = _params(
+            screw_axis,
+            screw_point,
+            up,
+            env_contact,
+            scorer=scorer,
+            bbox_method=bbox,
+            grid_pitch=grid_pitch,
+            threshold=threshold,
+            max_poses=max_poses,
+            heuristic=heuristic,
+            certify=certify,
+            include_grid=include_grid,
+            frame_id=frame_id,
+        )
+        screw, options = plan_params_to_domain(params)
+        cloud_data = load_cloud(cloud)
+        pair_scorer = network_scorer(model) if options.scorer == "network" else None
+        result = run_plan(cloud_data.points, screw, options, scorer=pair_scorer)
+        body = plan_result_to_wire(result, frame_id, bbox)
+        if rerun is not None:
+            from service.planner.rerun_log import write_plan_recording
+
+            write_plan_recording(rerun, cloud_data.points, screw, options, result)
+    if as_json:
+        print_json(body.model_dump(mode="json"))
+        return
+    b = body.bounding_box
+    typer.echo(f"{cloud}: {cloud_data.points.shape[0]} points, frame {frame_id}")
+    typer.echo(
+        f"box ({b.method}): centre {[round(v, 4) for v in b.center]} m, extents {[round(v, 4) for v in b.extents]} m"
+    )
+    for f in body.contact_faces:
+        typer.echo(
+            f"faces {f.index}: normal {[round(v, 3) for v in f.normal]}, width {f.width:.4f} m, grid {f.grid_shape}"
+        )
+    occupied = sum(c.occupied for c in body.grid)
+    typer.echo(
+        f"region: {len(body.region.indices)} points; {occupied} occupied cells; scorer {body.scorer} ({body.model})"
+    )
+    typer.echo(f"{'rank':>4} {'score':>6} {'face':>4}  {'position (m)':<28} {'quaternion xyzw':<34} {'width':>6}")
+    for p in body.poses:
+        pos = " ".join(f"{v:+.4f}" for v in p.position)
+        quat = " ".join(f"{v:+.4f}" for v in p.quaternion_xyzw)
+        eta = ""
+        if p.certificate is not None:
+            eta = f"  eta {p.certificate.eta:.4f} N m" if p.certificate.eta is not None else f"  {p.certificate.status}"
+        typer.echo(f"{p.rank:>4} {p.score:6.3f} {p.approach_face:>4}  {pos:<28} {quat:<34} {p.width:6.4f}{eta}")
+    typer.echo("timing (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in body.timing_ms.items()))
+    if rerun is not None:
+        typer.echo(f"rerun recording: {rerun}")
+
+
+@fge_app.command("eval")
+def fge_eval(
+    cloud: CloudArg,
+    screw_axis: AxisOpt,
+    screw_point: PointOpt,
+    up: UpOpt = (0.0, 0.0, 1.0),
+    env_contact: EnvOpt = None,
+    k: Annotated[int, typer.Option("--k", help="Network cells (10 simulated, 5 real clouds).")] = 10,
+    m: Annotated[int, typer.Option("--m", help="SOCP cells (100 simulated, 50 real clouds).")] = 100,
+    grid_pitch: Annotated[float, typer.Option("--grid-pitch", help="Grid spacing, metres.")] = 0.01,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the random baseline.")] = 0,
+    model: Annotated[str, typer.Option("--model", help="Shipped network to evaluate.")] = "v2",
+    as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+) -> None:
+    """FGE and FGE@1 of one trial, with the random and centre baselines (DESIGN.md section 6)."""
+    from screwmetric.geometry import load_cloud
+    from service.convert import plan_params_to_domain
+    from service.planner.fge import fge_trial
+    from service.planner.pipeline import network_scorer
+
+    with reported_errors(as_json):
+        params = _params(screw_axis, screw_point, up, env_contact, grid_pitch=grid_pitch)
+        screw, options = plan_params_to_domain(params)
+        points = load_cloud(cloud).points
+        result = fge_trial(points, screw, options, k=k, m=m, seed=seed, network=network_scorer(model))
+    payload = result.to_dict()
+    if as_json:
+        print_json(payload)
+        return
+
+    def fmt(v: float | None) -> str:
+        return "-" if v is None else f"{v:.4f}"
+
+    typer.echo(f"occupied cells {result.occupied_cells} ({result.infeasible_cells} infeasible), k = {k}, m = {m}")
+    typer.echo(f"network: FGE {fmt(result.fge)}, FGE@1 {fmt(result.fge_at_1)}")
+    for name, b in result.baselines.items():
+        typer.echo(f"{name:>7}: FGE {fmt(b.fge)}, FGE@1 {fmt(b.fge_at_1)}")
+    typer.echo(
+        f"eta of the network's best {fmt(result.eta_best_network)} N m, SOCP best {fmt(result.eta_best_socp)} N m"
+    )

@@ -1,0 +1,6 @@
+"""The in-process planner: region, ranked poses, certificates and single-trial FGE."""
+
+from service.planner.pipeline import network_scorer, plan
+from service.planner.types import EnvContact, PlanOptions, PlanResult
+
+__all__ = ["EnvContact", "PlanOptions", "PlanResult", "network_scorer", "plan"]

@@ -1,0 +1,165 @@
+"""FGE of one trial: how close the network's top cells come to the SOCP optimum (DESIGN.md section 6).
+
+For one cloud, screw and environment: the pipeline's grid is scored twice, by the network (I_a)
+and by the SOCP (I_c). The top ``k`` occupied cells of I_a and the top ``m`` of I_c are solved
+with the SOCP at their centre contact pairs (nominal parameters); the ``m + k`` etas are min-max
+normalised (an infeasible pair takes the worst feasible eta) and **FGE** is the best normalised
+value among the ``k``. **FGE@1** is the eta of the network's single top cell, min-max normalised
+over *all* occupied cells. The same two scores are given for a random ranking (averaged over many
+seeded draws) and for the task-agnostic grasp nearest the box centre. A trial whose occupied
+pairs are all infeasible has no FGE (``None``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.screw import Screw
+from screwmetric.socp.fast import solve_batch
+from service.planner.pipeline import network_scorer, prepare, score_cells
+from service.planner.scoring import PairScorer, SocpScorer
+from service.planner.types import PlanOptions
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class BaselineScores:
+    """FGE and FGE@1 of a baseline ranking."""
+
+    fge: float | None
+    fge_at_1: float | None
+
+
+@dataclass(frozen=True)
+class FgeResult:
+    """FGE of one trial.
+
+    Attributes:
+        fge: Best normalised eta among the network's top k (None when every pair is infeasible).
+        fge_at_1: Normalised eta of the network's top cell over all occupied cells.
+        k: Network cells compared.
+        m: SOCP cells compared.
+        occupied_cells: Occupied cells on all candidate face pairs.
+        infeasible_cells: How many of them the SOCP finds infeasible.
+        eta_best_network: SOCP eta of the network's top cell, N m (None when infeasible).
+        eta_best_socp: Best SOCP eta over the occupied cells, N m.
+        baselines: ``random`` (mean over draws) and ``centre`` (nearest the box centre).
+    """
+
+    fge: float | None
+    fge_at_1: float | None
+    k: int
+    m: int
+    occupied_cells: int
+    infeasible_cells: int
+    eta_best_network: float | None
+    eta_best_socp: float | None
+    baselines: dict[str, BaselineScores]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form of ``screwgrasp fge eval --json``."""
+        out = asdict(self)
+        out["baselines"] = {name: asdict(b) for name, b in self.baselines.items()}
+        return out
+
+
+def _normalise(values: Array) -> Array:
+    lo, hi = float(values.min()), float(values.max())
+    return (values - lo) / (hi - lo) if hi - lo > 1e-12 else np.ones_like(values)
+
+
+def fge_trial(
+    points: NDArray[np.floating[Any]],
+    screw: Screw,
+    options: PlanOptions | None = None,
+    *,
+    k: int = 10,
+    m: int = 100,
+    network: PairScorer | None = None,
+    random_draws: int = 1000,
+    seed: int = 0,
+) -> FgeResult:
+    """FGE, FGE@1 and both baselines for one trial.
+
+    Args:
+        points: Cloud in the request frame, shape (N, 3), metres.
+        screw: Task screw in the request frame.
+        options: Planner options (grid, box, environment contacts, SOCP parameters).
+        k: Network cells (10 for simulated clouds, 5 for real ones).
+        m: SOCP cells, ``m > k`` (100 simulated, 50 real).
+        network: The network scorer (the shipped default when ``None``).
+        random_draws: Draws averaged for the random baseline.
+        seed: Seed of the random baseline.
+
+    Returns:
+        The scores.
+
+    Raises:
+        InvalidInputError: ``k < 1`` or ``m <= k``; and whatever the planner raises for bad input.
+    """
+    if k < 1 or m <= k:
+        raise InvalidInputError(f"need 1 <= k < m, got k={k}, m={m}", field="k")
+    opts = options or PlanOptions()
+    setup = prepare(points, screw, opts)
+    net_cells = score_cells(setup, network or network_scorer())
+    socp_cells = score_cells(setup, SocpScorer(opts.params))
+
+    net_s, socp_s, etas, feasible, dist = [], [], [], [], []
+    for fp, net, socp in zip(setup.faces, net_cells, socp_cells, strict=True):
+        ci, cj = np.nonzero(fp.occupied)
+        xs, zs = fp.grid.xs, fp.grid.zs
+        cx, cz = 0.5 * (xs[ci] + xs[ci + 1]), 0.5 * (zs[cj] + zs[cj + 1])
+        half_y = 0.5 * fp.faces.frame.extents[1]
+        contacts = np.stack(
+            [np.stack([cx, np.full_like(cx, -half_y), cz], 1), np.stack([cx, np.full_like(cx, half_y), cz], 1)], 1
+        )
+        normals = np.broadcast_to(fp.grid.normals[:1], contacts.shape)
+        result = solve_batch(contacts, normals, fp.screw.l, fp.env_points, fp.env_normals, opts.params)
+        net_s.append(net[ci, cj])
+        socp_s.append(socp[ci, cj])
+        etas.append(result.eta)
+        feasible.append(result.feasible)
+        dist.append(np.hypot(cx, cz))
+    net_a, socp_a = np.concatenate(net_s), np.concatenate(socp_s)
+    eta, ok, centre_dist = np.concatenate(etas), np.concatenate(feasible), np.concatenate(dist)
+    n = eta.shape[0]
+    baselines_none = {"random": BaselineScores(None, None), "centre": BaselineScores(None, None)}
+    if not ok.any():
+        return FgeResult(None, None, k, m, n, n, None, None, baselines_none)
+
+    filled = np.where(ok, eta, eta[ok].min())
+    all_norm = _normalise(filled)
+    top_m = np.argsort(-socp_a, kind="stable")[:m]
+
+    def fge_of(top_k: NDArray[np.int64]) -> float:
+        values = _normalise(filled[np.concatenate([top_k, top_m])])
+        return float(values[: top_k.shape[0]].max())
+
+    order_net = np.argsort(-net_a, kind="stable")
+    order_centre = np.argsort(centre_dist, kind="stable")
+    rng = np.random.default_rng(seed)
+    draws = [rng.permutation(n) for _ in range(random_draws)]
+    random_scores = BaselineScores(
+        float(np.mean([fge_of(d[:k]) for d in draws])), float(np.mean([all_norm[d[0]] for d in draws]))
+    )
+    best = int(order_net[0])
+    return FgeResult(
+        fge=fge_of(order_net[:k]),
+        fge_at_1=float(all_norm[best]),
+        k=k,
+        m=m,
+        occupied_cells=n,
+        infeasible_cells=int((~ok).sum()),
+        eta_best_network=float(eta[best]) if ok[best] else None,
+        eta_best_socp=float(eta[ok].max()),
+        baselines={
+            "random": random_scores,
+            "centre": BaselineScores(fge_of(order_centre[:k]), float(all_norm[order_centre[0]])),
+        },
+    )

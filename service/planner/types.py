@@ -1,0 +1,193 @@
+"""Options and results of the planner (domain types; the wire schema lives in service/schemas)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.obb import BoxMethod, OrientedBox
+from screwmetric.socp.problem import MetricParams
+from screwmetric.socp.result import MetricResult
+from service.planner.gripper import PANDA, Gripper
+
+Array = NDArray[np.float64]
+Scorer = Literal["network", "socp"]
+Heuristic = Literal["cells", "random"]
+
+
+@dataclass(frozen=True)
+class EnvContact:
+    """An environment point contact in the request frame (e.g. an end of a pivot edge).
+
+    Attributes:
+        point: Shape (3,), metres.
+        normal: Inward unit normal (into the object), shape (3,).
+    """
+
+    point: tuple[float, float, float]
+    normal: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Everything a plan request may set, with the defaults of DESIGN.md section 2.
+
+    Attributes:
+        up: Up direction in the request frame (gravity along -up).
+        bbox_method: ``gravity`` (default), ``minimal`` or ``pca``.
+        grid_pitch: Contact grid spacing, metres.
+        threshold: Region threshold relative to the best occupied cell's score.
+        max_poses: Most poses returned.
+        gripper: The gripper (Panda by default).
+        scorer: ``network`` (fast) or ``socp`` (exact, slow).
+        heuristic: ``cells`` (cell centres) or ``random`` (random points of the region).
+        certify: Solve the SOCP for every returned pose.
+        include_grid: Return every grid cell with its score.
+        env_contacts: Environment point contacts, request frame.
+        fit_margin: Extra room a face pair must leave inside the maximum opening, metres.
+        pregrasp_distance: Back-off of the pre-grasp pose along the approach, metres.
+        support_clearance: The hand must stay this far above the support plane, metres.
+        collision_margin: Points within this distance of a hand box count as a collision, metres.
+        collision_voxel: Voxel edge of the occupancy grid the collision checks query, metres.
+        min_points: Smallest accepted cloud.
+        seed: Seed of the ``random`` heuristic.
+        params: SOCP parameters for ``scorer="socp"`` and for certificates.
+    """
+
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    bbox_method: BoxMethod = "gravity"
+    grid_pitch: float = 0.01
+    threshold: float = 0.7
+    max_poses: int = 10
+    gripper: Gripper = PANDA
+    scorer: Scorer = "network"
+    heuristic: Heuristic = "cells"
+    certify: bool = False
+    include_grid: bool = False
+    env_contacts: tuple[EnvContact, ...] = ()
+    fit_margin: float = 0.005
+    pregrasp_distance: float = 0.1
+    support_clearance: float = 0.002
+    collision_margin: float = 0.002
+    collision_voxel: float = 0.004
+    min_points: int = 50
+    seed: int = 0
+    params: MetricParams = field(default_factory=MetricParams)
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.threshold <= 1.0):
+            raise InvalidInputError(f"threshold must be in (0, 1], got {self.threshold}", field="threshold")
+        if not (np.isfinite(self.grid_pitch) and 0.001 <= self.grid_pitch <= 0.1):
+            raise InvalidInputError(f"grid_pitch must be in [0.001, 0.1] m, got {self.grid_pitch}", field="grid_pitch")
+        if self.max_poses < 1:
+            raise InvalidInputError(f"max_poses must be >= 1, got {self.max_poses}", field="max_poses")
+        if self.scorer not in ("network", "socp"):
+            raise InvalidInputError(f"scorer must be 'network' or 'socp', got {self.scorer!r}", field="scorer")
+        if self.heuristic not in ("cells", "random"):
+            raise InvalidInputError(f"heuristic must be 'cells' or 'random', got {self.heuristic!r}", field="heuristic")
+
+
+@dataclass(frozen=True)
+class ContactFaces:
+    """One candidate pair of contact faces and its object frame.
+
+    Attributes:
+        index: 0 or 1: which horizontal box axis is the face normal.
+        frame: The box as {O} for this pair (``frame.transform()`` = ``T_request,O``).
+        width: Distance between the faces (jaw separation), metres.
+        grid_shape: Grid nodes ``(nx, nz)`` over the face.
+    """
+
+    index: int
+    frame: OrientedBox
+    width: float
+    grid_shape: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class GridCell:
+    """One cell of a face grid (corners = contact pairs), in the request frame.
+
+    Attributes:
+        faces: Index into ``PlanResult.contact_faces``.
+        ci: Cell index along the face's x.
+        cj: Cell index along z.
+        score: Mean of the 4 corners' normalised scores.
+        occupied: Whether any cloud point projects into the cell.
+        center: Cell centre midway between the faces, request frame, metres.
+    """
+
+    faces: int
+    ci: int
+    cj: int
+    score: float
+    occupied: bool
+    center: Array
+
+
+@dataclass(frozen=True)
+class GraspPose:
+    """A ranked end-effector pose, in the request frame.
+
+    Attributes:
+        rank: 1 for the best.
+        score: The cell score that ranks it.
+        matrix: ``T_request,TCP``, shape (4, 4).
+        pregrasp_matrix: The pre-grasp TCP pose (backed off along the approach), shape (4, 4).
+        approach: Unit approach direction (TCP z), shape (3,).
+        closing: Unit closing direction (TCP y), shape (3,).
+        width: Opening before closing, metres.
+        contacts: The two finger contacts ``c_1, c_2``, shape (2, 3), metres.
+        approach_face: Face of {O} the hand comes through (``+x``, ``-x`` or ``+z``).
+        faces: Index into ``PlanResult.contact_faces``.
+        certificate: The SOCP result at these contacts when ``certify`` was asked.
+    """
+
+    rank: int
+    score: float
+    matrix: Array
+    pregrasp_matrix: Array
+    approach: Array
+    closing: Array
+    width: float
+    contacts: Array
+    approach_face: str
+    faces: int
+    certificate: MetricResult | None = None
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Everything the planner computed for one request (request frame unless said otherwise).
+
+    Attributes:
+        bounding_box: The cloud's box.
+        object_frame: ``T_request,O`` of the best face pair, shape (4, 4).
+        contact_faces: Every face pair that fits the gripper.
+        grid: Every cell (when ``include_grid``) or the occupied ones.
+        region_indices: Indices of the cloud points in the ideal grasping region.
+        region_scores: Their scores.
+        point_scores: Score of every cloud point (its cell's), shape (N,); NaN where no cell.
+        poses: Ranked poses.
+        gripper: The gripper used.
+        scorer: ``network`` or ``socp``.
+        model: Model name (for the network scorer) or ``socp``.
+        timing_ms: Stage name -> milliseconds.
+    """
+
+    bounding_box: OrientedBox
+    object_frame: Array
+    contact_faces: tuple[ContactFaces, ...]
+    grid: tuple[GridCell, ...]
+    region_indices: NDArray[np.int64]
+    region_scores: Array
+    point_scores: Array
+    poses: tuple[GraspPose, ...]
+    gripper: Gripper
+    scorer: str
+    model: str
+    timing_ms: dict[str, float]

@@ -1,0 +1,115 @@
+"""screwgrasp plan and fge eval on the real clouds (DESIGN.md sections 6 and 8)."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from screwgrasp.cli import app
+from screwmetric.geometry import load_cloud
+from screwmetric.geometry.obb import gravity_aligned_box
+from service.schemas import PlanResponse
+
+runner = CliRunner()
+MODEL = os.environ.get("SCREWGRASP_TEST_MODEL", "v2")
+
+
+def pivot_args(path):
+    box = gravity_aligned_box(load_cloud(path).points)
+    a0, a1, a2 = box.rotation.T
+    mid = box.center + a0 * box.extents[0] / 2 - a2 * box.extents[2] / 2
+    direction = a1 if np.cross(a1, box.center - mid)[2] > 0 else -a1
+    args = ["--screw-axis", *map(str, direction), "--screw-point", *map(str, mid)]
+    for s in (-1, 1):
+        end = mid + s * a1 * box.extents[1] / 2
+        args += ["--env-contact", " ".join(map(str, [*end, 0, 0, 1]))]
+    return [*args, "--model", MODEL]
+
+
+def test_plan_json_is_the_response_body(real_clouds_dir, tmp_path):
+    path = real_clouds_dir / "cheezit_cracker_box.ply"
+    rrd = tmp_path / "plan.rrd"
+    result = runner.invoke(app, ["plan", str(path), *pivot_args(path), "--certify", "--json", "--rerun", str(rrd)])
+    assert result.exit_code == 0, result.output
+    body = json.loads(result.stdout)
+    PlanResponse.model_validate(body)  # exactly the wire schema, no extra fields
+    for key in (
+        "frame_id",
+        "object_frame",
+        "bounding_box",
+        "contact_faces",
+        "grid",
+        "region",
+        "poses",
+        "gripper",
+        "timing_ms",
+        "model",
+    ):
+        assert key in body
+    assert body["frame_id"] == "base" and body["model"] == MODEL
+    assert set(body["bounding_box"]) >= {"center", "rotation", "extents"}
+    assert {"ci", "cj", "score", "occupied"} <= set(body["grid"][0])
+    assert len(body["region"]["indices"]) == len(body["region"]["scores"]) > 0
+    pose = body["poses"][0]
+    for key in (
+        "rank",
+        "score",
+        "position",
+        "quaternion_xyzw",
+        "matrix",
+        "pregrasp_position",
+        "approach",
+        "closing",
+        "width",
+        "contacts",
+    ):
+        assert key in pose
+    assert pose["certificate"]["status"] == "optimal"
+    assert np.allclose(np.asarray(pose["matrix"])[:3, 3], pose["position"])
+    assert rrd.is_file() and rrd.stat().st_size > 1000
+
+
+def test_plan_human_table(real_clouds_dir):
+    path = real_clouds_dir / "domino_sugar_box.ply"
+    result = runner.invoke(app, ["plan", str(path), *pivot_args(path)])
+    assert result.exit_code == 0, result.output
+    assert "rank" in result.stdout and "timing (ms)" in result.stdout
+
+
+def test_plan_bad_screw_and_bad_env(real_clouds_dir):
+    path = str(real_clouds_dir / "domino_sugar_box.ply")
+    bad = runner.invoke(app, ["plan", path, "--screw-axis", "0", "0", "0", "--screw-point", "0", "0", "0", "--json"])
+    assert bad.exit_code == 2 and json.loads(bad.stdout)["error"]["code"] == "invalid_screw"
+    env = runner.invoke(
+        app,
+        ["plan", path, "--screw-axis", "0", "0", "1", "--screw-point", "0", "0", "0", "--env-contact", "1 2", "--json"],
+    )
+    assert env.exit_code == 2 and json.loads(env.stdout)["error"]["field"] == "env_contacts"
+
+
+@pytest.mark.parametrize("name", ["cheezit_cracker_box", "domino_sugar_box"])
+def test_fge_eval_json(real_clouds_dir, name):
+    path = real_clouds_dir / f"{name}.ply"
+    result = runner.invoke(app, ["fge", "eval", str(path), *pivot_args(path), "--k", "5", "--m", "50", "--json"])
+    assert result.exit_code == 0, result.output
+    body = json.loads(result.stdout)
+    assert set(body) >= {"fge", "fge_at_1", "k", "m", "eta_best_network", "eta_best_socp", "baselines"}
+    assert set(body["baselines"]) == {"random", "centre"}
+    assert body["fge"] >= 0.95 and body["fge_at_1"] >= 0.9
+    assert body["fge"] > body["baselines"]["random"]["fge"]
+
+
+def test_bench_plan_json():
+    result = runner.invoke(app, ["bench", "plan", "--points", "2000", "--runs", "50", "--model", MODEL, "--json"])
+    assert result.exit_code == 0, result.output
+    body = json.loads(result.stdout)
+    assert body["points"] == 2000 and body["runs"] == 50
+    assert body["p50_ms"] > 0 and body["p99_ms"] >= body["p50_ms"]
+    assert set(body["stages_ms"]) >= {"prepare", "score", "region", "poses"}
+
+
+@pytest.mark.parametrize("command", [["plan"], ["fge"], ["fge", "eval"], ["bench", "plan"]])
+def test_help(command):
+    assert runner.invoke(app, [*command, "--help"]).exit_code == 0
