@@ -82,3 +82,34 @@ def box_scene(
     ends = (edge_mid - along * half[1], edge_mid + along * half[1])
     env = tuple(EnvContact((float(p[0]), float(p[1]), float(p[2])), (0.0, 0.0, 1.0)) for p in ends)
     return BoxScene(points, center, rot, ext, edge_mid, screw_from_axis_point(direction, edge_mid), env)
+
+
+class PivotTask(NamedTuple):
+    """A pivot about a bottom edge of a cloud's gravity-aligned box.
+
+    Attributes:
+        screw: Along the edge, through its midpoint, in the direction that lifts the centre.
+        env: The edge's two ends as table contacts (normal +z).
+        edge_mid: The edge's midpoint, shape (3,).
+    """
+
+    screw: Screw
+    env: tuple[EnvContact, ...]
+    edge_mid: Array
+
+
+def pivot_task(points: ArrayLike, side: int = 1) -> PivotTask:
+    """The pivot task of DESIGN.md for a box-like cloud standing on a table (z up).
+
+    The edge is the bottom edge of the gravity-aligned box at ``side`` (+1 or -1) along its long
+    axis, parallel to the narrow axis (perpendicular to the faces the fingers touch).
+    """
+    from screwmetric.geometry.obb import gravity_aligned_box
+
+    box = gravity_aligned_box(points)
+    long_axis, narrow_axis, up = box.rotation.T
+    mid = box.center + side * long_axis * box.extents[0] / 2 - up * box.extents[2] / 2
+    direction = narrow_axis if np.cross(narrow_axis, box.center - mid)[2] > 0 else -narrow_axis
+    ends = [mid + s * narrow_axis * box.extents[1] / 2 for s in (-1.0, 1.0)]
+    env = tuple(EnvContact((float(e[0]), float(e[1]), float(e[2])), (0.0, 0.0, 1.0)) for e in ends)
+    return PivotTask(screw_from_axis_point(direction, mid), env, mid)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from screwgrasp.benchmarks.scenes import pivot_task
 from screwgrasp.cli import app
 from screwmetric.geometry import load_cloud
-from screwmetric.geometry.obb import gravity_aligned_box
 from service.schemas import PlanResponse
 
 runner = CliRunner()
@@ -17,14 +17,10 @@ MODEL = os.environ.get("SCREWGRASP_TEST_MODEL", "v2")
 
 
 def pivot_args(path):
-    box = gravity_aligned_box(load_cloud(path).points)
-    a0, a1, a2 = box.rotation.T
-    mid = box.center + a0 * box.extents[0] / 2 - a2 * box.extents[2] / 2
-    direction = a1 if np.cross(a1, box.center - mid)[2] > 0 else -a1
-    args = ["--screw-axis", *map(str, direction), "--screw-point", *map(str, mid)]
-    for s in (-1, 1):
-        end = mid + s * a1 * box.extents[1] / 2
-        args += ["--env-contact", " ".join(map(str, [*end, 0, 0, 1]))]
+    task = pivot_task(load_cloud(path).points)
+    args = ["--screw-axis", *map(str, task.screw.l), "--screw-point", *map(str, task.edge_mid)]
+    for env in task.env:
+        args += ["--env-contact", " ".join(map(str, [*env.point, *env.normal]))]
     return [*args, "--model", MODEL]
 
 

@@ -1,15 +1,13 @@
 """Single-trial FGE (DESIGN.md section 6)."""
 
-import numpy as np
 import pytest
 
+from screwgrasp.benchmarks.scenes import pivot_task
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry import load_cloud
-from screwmetric.geometry.obb import gravity_aligned_box
-from screwmetric.geometry.screw import screw_from_axis_point
 from service.planner.fge import fge_trial
 from service.planner.scoring import SocpScorer
-from service.planner.types import EnvContact, PlanOptions
+from service.planner.types import PlanOptions
 
 
 def test_network_reaches_the_optimum_on_a_pivot(scene, scorer):
@@ -56,13 +54,7 @@ def test_all_infeasible_trial_has_no_fge(scene, scorer):
 @pytest.mark.parametrize("name", ["cheezit_cracker_box", "domino_sugar_box"])
 def test_real_clouds_pivot_fge(real_clouds_dir, scorer, name):
     points = load_cloud(real_clouds_dir / f"{name}.ply").points
-    box = gravity_aligned_box(points)
-    a0, a1, a2 = box.rotation.T
-    mid = box.center + a0 * box.extents[0] / 2 - a2 * box.extents[2] / 2
-    direction = a1 if np.cross(a1, box.center - mid)[2] > 0 else -a1
-    env = tuple(EnvContact(tuple(mid + s * a1 * box.extents[1] / 2), (0.0, 0.0, 1.0)) for s in (-1, 1))
-    result = fge_trial(
-        points, screw_from_axis_point(direction, mid), PlanOptions(env_contacts=env), k=5, m=50, network=scorer
-    )
+    task = pivot_task(points)
+    result = fge_trial(points, task.screw, PlanOptions(env_contacts=task.env), k=5, m=50, network=scorer)
     assert result.fge >= 0.95 and result.fge_at_1 >= 0.9
     assert result.fge > result.baselines["random"].fge

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from screwgrasp.benchmarks.scenes import box_scene
+from screwgrasp.benchmarks.scenes import box_scene, pivot_task
 from screwmetric.errors import (
     DegenerateCloudError,
     InvalidInputError,
@@ -13,7 +13,6 @@ from screwmetric.errors import (
     TooFewPointsError,
 )
 from screwmetric.geometry import load_cloud, screw_from_axis_point, screw_from_plucker
-from screwmetric.geometry.obb import gravity_aligned_box
 from screwmetric.geometry.se3 import invert, transform_points, validate_transform
 from service.planner.gripper import PANDA, box_corners, hand_boxes, points_in_hand
 from service.planner.pipeline import plan
@@ -134,15 +133,8 @@ def test_both_face_pairs_are_evaluated_when_both_fit(scorer):
 @pytest.mark.parametrize("name", ["cheezit_cracker_box", "domino_sugar_box"])
 def test_real_clouds_plan_with_a_pivot_screw(real_clouds_dir, scorer, name):
     points = load_cloud(real_clouds_dir / f"{name}.ply").points
-    box = gravity_aligned_box(points)
-    a0, a1, a2 = box.rotation.T
-    mid = box.center + a0 * box.extents[0] / 2 - a2 * box.extents[2] / 2
-    direction = a1 if np.cross(a1, box.center - mid)[2] > 0 else -a1
-    ends = [mid - a1 * box.extents[1] / 2, mid + a1 * box.extents[1] / 2]
-    env = tuple(EnvContact(tuple(p), (0.0, 0.0, 1.0)) for p in ends)
-    result = plan(
-        points, screw_from_axis_point(direction, mid), PlanOptions(env_contacts=env, certify=True), scorer=scorer
-    )
+    task = pivot_task(points)
+    result = plan(points, task.screw, PlanOptions(env_contacts=task.env, certify=True), scorer=scorer)
     assert len(result.poses) >= 5
     for pose in result.poses:
         check_pose(pose, points, points[:, 2].min())
