@@ -56,3 +56,14 @@ def test_load_dataset_keys_are_unique_across_families(small_run, tmp_path):
     assert "v1:0" in set(data["cuboid_key"]) and "v2:0" in set(data["cuboid_key"])
     with pytest.raises(InvalidInputError):
         load_dataset([tmp_path / "empty"])
+
+
+def test_runs_on_an_external_scheduler_address(tmp_path):
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        summary = generate_dataset(
+            "v1", tmp_path, cuboids=1, draws=1, seed=2, scheduler=cluster.scheduler_address, progress=False
+        )
+    assert summary.generated == 1 and summary.workers == 1
+    assert chunk_path(tmp_path, 0).is_file()
