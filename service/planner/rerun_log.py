@@ -2,7 +2,7 @@
 
 Entities, all in the request frame under ``world/``:
 
-* ``world/cloud`` -- the cloud, coloured by score (blue low -> red high, grey: no score);
+* ``world/cloud`` -- the cloud, coloured by score (blue low -> yellow -> red high, grey: no score);
 * ``world/region`` -- the ideal grasping region (the points at or above the threshold);
 * ``world/bbox`` -- the bounding box;
 * ``world/faces/{k}`` -- each candidate pair of contact faces (two thin boxes);
@@ -31,7 +31,7 @@ Array = NDArray[np.float64]
 
 
 def score_colors(scores: Array) -> NDArray[np.uint8]:
-    """RGB per score in [0, 1] (blue -> green -> red); NaN or -inf scores are grey, shape (N, 3)."""
+    """RGB per score in [0, 1] (blue -> yellow -> red); NaN or -inf scores are grey, shape (N, 3)."""
     s = np.clip(np.nan_to_num(scores, nan=-1.0, neginf=-1.0), -1.0, 1.0)
     rgb = np.stack([np.clip(2 * s, 0, 1), np.clip(2 - 2 * np.abs(2 * s - 1) - 1, 0, 1), np.clip(1 - 2 * s, 0, 1)], 1)
     rgb[s < 0] = 0.6
@@ -63,7 +63,7 @@ def write_plan_recording(
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("world/cloud", rr.Points3D(points, colors=score_colors(result.point_scores), radii=0.0015))
     region = result.region_indices
-    rec.log("world/region", rr.Points3D(points[region], colors=[255, 200, 0], radii=0.002))
+    rec.log("world/region", rr.Points3D(points[region], colors=[0, 255, 0], radii=0.002))
     box = result.bounding_box
     quat = quaternion_from_rotation(box.rotation)
     rec.log(
