@@ -102,3 +102,38 @@ class SolverError(ScrewGraspError):
 
     code = "solver_error"
     http_status = 500
+
+
+class UnauthorizedError(ScrewGraspError):
+    """A bearer token is required and was missing or wrong (HTTP 401)."""
+
+    code = "unauthorized"
+    http_status = 401
+
+
+class PayloadTooLargeError(ScrewGraspError):
+    """The body or the cloud is larger than the service accepts (HTTP 413)."""
+
+    code = "payload_too_large"
+    http_status = 413
+
+
+class UnsupportedMediaTypeError(ScrewGraspError):
+    """The request's Content-Type is not one the route reads (HTTP 415)."""
+
+    code = "unsupported_media_type"
+    http_status = 415
+
+
+class NotReadyError(ScrewGraspError):
+    """The service is still loading its network (HTTP 503); retry shortly."""
+
+    code = "not_ready"
+    http_status = 503
+
+
+class RequestTimeoutError(ScrewGraspError):
+    """The request took longer than the service's per-request limit (HTTP 504)."""
+
+    code = "timeout"
+    http_status = 504

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pydantic
 
-from screwmetric.errors import InvalidScrewError
+from screwmetric.errors import InvalidInputError, InvalidScrewError
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
 from screwmetric.geometry.se3 import pose_from_matrix
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
@@ -24,6 +25,17 @@ from service.schemas import (
     RegionOut,
     ScrewIn,
 )
+
+
+def error_from_validation(exc: pydantic.ValidationError) -> InvalidInputError:
+    """The project's error for pydantic's first validation error, naming its field."""
+    first = exc.errors()[0]
+    field = ".".join(str(part) for part in first.get("loc", ()) if part != "body") or None
+    kind = first.get("type", "")
+    message = first.get("msg", "invalid value")
+    if kind == "extra_forbidden":
+        message = "unknown field; remove it (see the OpenAPI schema at /docs)"
+    return InvalidInputError(f"{field or 'request'}: {message}", field=field)
 
 
 def metric_request_to_domain(request: MetricRequest) -> tuple[GraspInstance, MetricParams]:

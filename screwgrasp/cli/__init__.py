@@ -11,6 +11,7 @@ from screwgrasp.cli.demo import demo
 from screwgrasp.cli.metric import metric
 from screwgrasp.cli.model import model_app, train
 from screwgrasp.cli.plan import fge_app, plan
+from screwgrasp.cli.serve import serve
 
 app = typer.Typer(
     name="screwgrasp",
@@ -19,6 +20,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
+app.command("serve")(serve)
 app.command("plan")(plan)
 app.command("metric")(metric)
 app.add_typer(fge_app, name="fge")

@@ -11,7 +11,7 @@ import orjson
 import pydantic
 import typer
 
-from screwmetric.errors import InvalidInputError, ScrewGraspError
+from screwmetric.errors import ScrewGraspError
 
 
 def print_json(payload: Any) -> None:
@@ -19,13 +19,6 @@ def print_json(payload: Any) -> None:
     sys.stdout.write(orjson.dumps(payload, option=orjson.OPT_SERIALIZE_NUMPY).decode())
     sys.stdout.write("\n")
     sys.stdout.flush()
-
-
-def error_from_validation(exc: pydantic.ValidationError) -> InvalidInputError:
-    """Map pydantic's first validation error to the project's error with its field."""
-    first = exc.errors()[0]
-    field = ".".join(str(part) for part in first.get("loc", ())) or None
-    return InvalidInputError(f"{field or 'request'}: {first.get('msg', 'invalid value')}", field=field)
 
 
 @contextmanager
@@ -38,6 +31,8 @@ def reported_errors(as_json: bool) -> Iterator[None]:
     try:
         yield
     except pydantic.ValidationError as exc:
+        from service.convert import error_from_validation
+
         _report(error_from_validation(exc), as_json)
     except ScrewGraspError as exc:
         _report(exc, as_json)

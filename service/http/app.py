@@ -1,0 +1,117 @@
+"""The HTTP service (FastAPI): ``create_app`` assembles settings, state, middleware and routes.
+
+Routes are thin: they read the request, call the planner or the metric, and answer with orjson.
+Dependencies (settings, state) live on ``app.state`` and are reached through
+:mod:`service.http.deps`, so tests override them.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import uuid
+from collections.abc import AsyncIterator, Awaitable, Callable
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from starlette.responses import Response
+
+from screwmetric.errors import InvalidInputError, ScrewGraspError
+from service.http.logs import configure_json_logging
+from service.http.metrics import ServiceMetrics
+from service.http.responses import error_response, json_response
+from service.http.routes import OPENAPI_COMPONENTS, router
+from service.settings import ServiceSettings
+from service.state import ServiceState
+
+log = logging.getLogger("screwgrasp.http")
+
+
+def create_app(settings: ServiceSettings | None = None, state: ServiceState | None = None) -> FastAPI:
+    """Assemble the HTTP application.
+
+    Args:
+        settings: Configuration (read from ``SCREWGRASP_*`` when ``None``).
+        state: Preloaded planner state (tests inject one); when ``None`` the network is loaded and
+            warmed up in the background at start-up, and ``/readyz`` answers 503 until it is done.
+    """
+    cfg = settings or ServiceSettings()
+    configure_json_logging(cfg.log_level)
+    service_state = state or ServiceState()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        if not service_state.ready:
+            threading.Thread(
+                target=service_state.load, args=(cfg.model, cfg.torch_threads), name="model-loader", daemon=True
+            ).start()
+        yield
+
+    app = FastAPI(
+        title="screwgrasp",
+        version="0.1.0",
+        description="Task-oriented grasp planning: ideal grasping region and ranked Panda poses for a task screw.",
+        lifespan=lifespan,
+    )
+    app.state.settings = cfg
+    app.state.service = service_state
+    app.state.metrics = ServiceMetrics()
+    if cfg.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=cfg.cors_origins, allow_methods=["*"], allow_headers=["*"])
+
+    @app.middleware("http")
+    async def observe(request: Request, call_next: Callable[[Request], Awaitable[Response]]) -> Response:
+        request_id = request.headers.get("x-request-id") or uuid.uuid4().hex
+        request.state.request_id = request_id
+        start = time.perf_counter()
+        response = await call_next(request)
+        elapsed = time.perf_counter() - start
+        route = request.scope.get("route")
+        path = getattr(route, "path", "unmatched")
+        app.state.metrics.observe(path, request.method, response.status_code, elapsed)
+        response.headers["x-request-id"] = request_id
+        log.info(
+            "request",
+            extra={
+                "request_id": request_id,
+                "method": request.method,
+                "path": request.url.path,
+                "status": response.status_code,
+                "duration_ms": round(elapsed * 1e3, 3),
+            },
+        )
+        return response
+
+    @app.exception_handler(ScrewGraspError)
+    async def project_error(request: Request, exc: ScrewGraspError) -> Response:
+        return error_response(exc)
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> Response:
+        first = exc.errors()[0] if exc.errors() else {}
+        field = ".".join(str(p) for p in first.get("loc", ()) if p not in ("body", "query")) or None
+        return error_response(InvalidInputError(f"{field or 'request'}: {first.get('msg', 'invalid')}", field=field))
+
+    @app.exception_handler(Exception)
+    async def unexpected(request: Request, exc: Exception) -> Response:
+        log.exception("unexpected error", extra={"request_id": getattr(request.state, "request_id", None)})
+        body = {"code": "internal_error", "message": "an unexpected error; see the service log", "field": None}
+        return json_response({"error": body}, 500)
+
+    app.include_router(router)
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            from fastapi.openapi.utils import get_openapi
+
+            schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+            schema.setdefault("components", {}).setdefault("schemas", {}).update(OPENAPI_COMPONENTS)
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
+    return app

@@ -1,0 +1,157 @@
+"""Reading plan and metric requests from HTTP bodies: JSON, binary float32 xyz and ``.npy``.
+
+* ``application/json``: the whole :class:`~service.schemas.PlanRequest`, parsed by pydantic in JSON
+  mode (``model_validate_json``).
+* ``application/octet-stream``: the points as little-endian float32 ``x y z`` triples (12 bytes a
+  point), the parameters in the query string (:func:`params_from_query`). The points become one
+  numpy array straight from the bytes: no Python object per point.
+* ``application/x-npy``: an ``.npy`` array of shape (N, 3), float32 or float64, loaded without
+  pickle; parameters in the query string.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Iterable
+
+import numpy as np
+import pydantic
+from numpy.typing import NDArray
+from starlette.requests import Request
+
+from screwmetric.errors import (
+    InvalidInputError,
+    InvalidPointsError,
+    PayloadTooLargeError,
+    UnsupportedMediaTypeError,
+)
+from service.convert import error_from_validation
+from service.schemas import PlanParams, PlanRequest
+
+PLAN_MEDIA_TYPES = ("application/json", "application/octet-stream", "application/x-npy")
+_VECTOR_KEYS = {"up": "up", "screw_axis": "axis", "screw_point": "point", "screw_l": "l", "screw_m": "m"}
+_SCALAR_KEYS = {
+    "frame_id",
+    "bbox_method",
+    "grid_pitch",
+    "threshold",
+    "max_poses",
+    "scorer",
+    "heuristic",
+    "certify",
+    "include_grid",
+}
+
+
+async def read_body(request: Request, max_bytes: int) -> bytes:
+    """The request body, refusing (413) one larger than ``max_bytes`` before reading all of it."""
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > max_bytes:
+        raise PayloadTooLargeError(f"the body is {declared} bytes; the limit is {max_bytes}", field="body")
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > max_bytes:
+            raise PayloadTooLargeError(f"the body is over the limit of {max_bytes} bytes", field="body")
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+def _floats(key: str, text: str, count: int) -> list[float]:
+    try:
+        values = [float(v) for v in text.replace(" ", ",").split(",") if v]
+    except ValueError as exc:
+        raise InvalidInputError(f"{key} must be {count} comma-separated numbers, got {text!r}", field=key) from exc
+    if len(values) != count:
+        raise InvalidInputError(f"{key} must be {count} comma-separated numbers, got {text!r}", field=key)
+    return values
+
+
+def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
+    """Plan parameters from query items (binary and ``.npy`` bodies).
+
+    Keys: ``screw_axis`` + ``screw_point`` or ``screw_l`` + ``screw_m`` (``x,y,z``), ``up``,
+    ``env_contact`` (``px,py,pz,nx,ny,nz``, repeatable), and the scalars ``frame_id``,
+    ``bbox_method``, ``grid_pitch``, ``threshold``, ``max_poses``, ``scorer``, ``heuristic``,
+    ``certify``, ``include_grid``. Unknown keys are refused.
+
+    Raises:
+        InvalidInputError: an unknown key or a malformed value.
+    """
+    data: dict[str, object] = {}
+    screw: dict[str, list[float]] = {}
+    env: list[dict[str, list[float]]] = []
+    for key, value in items:
+        if key in _VECTOR_KEYS:
+            vec = _floats(key, value, 3)
+            if key == "up":
+                data["up"] = vec
+            else:
+                screw[_VECTOR_KEYS[key]] = vec
+        elif key == "env_contact":
+            six = _floats(key, value, 6)
+            env.append({"point": six[:3], "normal": six[3:]})
+        elif key in _SCALAR_KEYS:
+            data[key] = value
+        else:
+            raise InvalidInputError(f"unknown query parameter {key!r}", field=key)
+    data["screw"] = screw
+    data["env_contacts"] = env
+    try:
+        return PlanParams.model_validate(data)
+    except pydantic.ValidationError as exc:
+        raise error_from_validation(exc) from exc
+
+
+def media_type(request: Request) -> str:
+    """The request's media type without parameters, lower case (JSON when absent)."""
+    return request.headers.get("content-type", "application/json").split(";")[0].strip().lower() or "application/json"
+
+
+def parse_plan(
+    body: bytes, content_type: str, query: Iterable[tuple[str, str]], max_points: int
+) -> tuple[NDArray[np.float64], PlanParams]:
+    """Points (N, 3) and parameters of a plan request in any of the three encodings.
+
+    Raises:
+        InvalidInputError, InvalidPointsError: malformed body or parameters.
+        PayloadTooLargeError: more than ``max_points`` points.
+        UnsupportedMediaTypeError: another Content-Type.
+    """
+    params: PlanParams
+    if content_type == "application/json":
+        try:
+            request = PlanRequest.model_validate_json(body)
+        except pydantic.ValidationError as exc:
+            raise error_from_validation(exc) from exc
+        points = np.asarray(request.points, dtype=np.float64).reshape(-1, 3)
+        params = request
+    elif content_type == "application/octet-stream":
+        if len(body) % 12:
+            raise InvalidPointsError(
+                f"a binary cloud is float32 x, y, z triples (12 bytes a point); "
+                f"{len(body)} bytes is not a multiple of 12",
+                field="points",
+            )
+        points = np.frombuffer(body, dtype="<f4").reshape(-1, 3).astype(np.float64)
+        params = params_from_query(query)
+    elif content_type == "application/x-npy":
+        try:
+            array = np.load(io.BytesIO(body), allow_pickle=False)
+        except (ValueError, OSError, EOFError) as exc:
+            raise InvalidPointsError(f"not a numeric .npy array: {exc}", field="points") from exc
+        if array.dtype.kind not in "fiu" or array.ndim != 2 or array.shape[1] != 3:
+            raise InvalidPointsError(
+                f".npy cloud must be a numeric (N, 3) array, got {array.dtype} {array.shape}", field="points"
+            )
+        points = np.asarray(array, dtype=np.float64)
+        params = params_from_query(query)
+    else:
+        raise UnsupportedMediaTypeError(
+            f"Content-Type {content_type!r} is not accepted; use one of {', '.join(PLAN_MEDIA_TYPES)}", field="body"
+        )
+    if points.shape[0] > max_points:
+        raise PayloadTooLargeError(
+            f"{points.shape[0]} points is over the limit of {max_points}; downsample the cloud", field="points"
+        )
+    return points, params

@@ -1,0 +1,158 @@
+"""HTTP routes: thin wrappers that read the request, call the planner or the metric, answer JSON."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import pydantic
+from fastapi import APIRouter, Depends, Request
+from starlette.concurrency import run_in_threadpool
+from starlette.responses import Response
+
+from screwmetric.errors import RequestTimeoutError, UnsupportedMediaTypeError
+from screwmetric.socp import solve_fast, solve_reference
+from service.convert import (
+    error_from_validation,
+    metric_request_to_domain,
+    metric_result_to_wire,
+    plan_params_to_domain,
+    plan_result_to_wire,
+)
+from service.http.bodies import PLAN_MEDIA_TYPES, media_type, parse_plan, read_body
+from service.http.deps import get_metrics, get_settings, get_state, require_token
+from service.http.metrics import ServiceMetrics
+from service.http.responses import json_response
+from service.planner.pipeline import plan
+from service.schemas import MetricRequest, MetricResponse, PlanRequest, PlanResponse
+from service.settings import ServiceSettings
+from service.state import ServiceState
+
+router = APIRouter()
+T = TypeVar("T")
+
+_ERROR = {"description": 'Bad request: `{"error": {"code", "message", "field"}}`'}
+_ERRORS: dict[int | str, dict[str, Any]] = {code: _ERROR for code in (401, 413, 415, 422, 503, 504)}
+
+
+async def _run(settings: ServiceSettings, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+    """Run blocking work in the thread pool under the per-request timeout (504 past it)."""
+    try:
+        return await asyncio.wait_for(run_in_threadpool(fn, *args, **kwargs), timeout=settings.request_timeout_s)
+    except TimeoutError as exc:
+        raise RequestTimeoutError(
+            f"the request took longer than {settings.request_timeout_s} s; send a smaller cloud or a coarser grid"
+        ) from exc
+
+
+def _json(payload: Any) -> Response:
+    return json_response(payload)
+
+
+#: Schemas referenced by the hand-written request bodies, merged into the OpenAPI components.
+OPENAPI_COMPONENTS: dict[str, Any] = {}
+
+
+def _schema(model: type[pydantic.BaseModel]) -> dict[str, Any]:
+    """``model``'s JSON schema with its definitions hoisted into the OpenAPI components."""
+    schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
+    OPENAPI_COMPONENTS.update(schema.pop("$defs", {}))
+    OPENAPI_COMPONENTS[model.__name__] = schema
+    return {"$ref": f"#/components/schemas/{model.__name__}"}
+
+
+_QUERY_DOC = (
+    "For application/octet-stream (float32 little-endian x, y, z) and application/x-npy bodies the "
+    "parameters are query parameters: screw_axis and screw_point (or screw_l and screw_m) as "
+    "'x,y,z', up, env_contact 'px,py,pz,nx,ny,nz' (repeatable), frame_id, bbox_method, grid_pitch, "
+    "threshold, max_poses, scorer, heuristic, certify, include_grid."
+)
+
+
+@router.post(
+    "/v1/plan",
+    response_model=PlanResponse,
+    responses=_ERRORS,
+    summary="Plan the grasping region and ranked poses for a task screw",
+    description=_QUERY_DOC,
+    dependencies=[Depends(require_token)],
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/json": {"schema": _schema(PlanRequest)},
+                "application/octet-stream": {"schema": {"type": "string", "format": "binary"}},
+                "application/x-npy": {"schema": {"type": "string", "format": "binary"}},
+            },
+        }
+    },
+)
+async def plan_route(
+    request: Request,
+    settings: ServiceSettings = Depends(get_settings),
+    state: ServiceState = Depends(get_state),
+    metrics: ServiceMetrics = Depends(get_metrics),
+) -> Response:
+    """``POST /v1/plan``: JSON, binary float32 xyz or ``.npy`` body."""
+    body = await read_body(request, settings.max_body_bytes)
+    points, params = parse_plan(body, media_type(request), request.query_params.multi_items(), settings.max_points)
+    screw, options = plan_params_to_domain(params)
+    scorer = state.scorer if options.scorer == "network" else None
+    result = await _run(settings, plan, points, screw, options, scorer=scorer)
+    metrics.observe_stages(result.timing_ms)
+    return _json(plan_result_to_wire(result, params.frame_id, params.bbox_method).model_dump(mode="json"))
+
+
+@router.post(
+    "/v1/metric",
+    response_model=MetricResponse,
+    responses=_ERRORS,
+    summary="The task-dependent grasp metric (SOCP) of one contact pair",
+    dependencies=[Depends(require_token)],
+    openapi_extra={
+        "requestBody": {"required": True, "content": {"application/json": {"schema": _schema(MetricRequest)}}}
+    },
+)
+async def metric_route(request: Request, settings: ServiceSettings = Depends(get_settings)) -> Response:
+    """``POST /v1/metric``: a JSON :class:`~service.schemas.MetricRequest`."""
+    if media_type(request) != "application/json":
+        raise UnsupportedMediaTypeError("POST /v1/metric takes application/json", field="body")
+    body = await read_body(request, settings.max_body_bytes)
+    try:
+        parsed = MetricRequest.model_validate_json(body)
+    except pydantic.ValidationError as exc:
+        raise error_from_validation(exc) from exc
+    instance, params = metric_request_to_domain(parsed)
+    solve = solve_reference if parsed.solver == "reference" else solve_fast
+    result = await _run(settings, solve, instance, params)
+    return _json(metric_result_to_wire(result).model_dump(mode="json"))
+
+
+@router.get("/v1/model", summary="The loaded network's model card", dependencies=[Depends(require_token)])
+async def model_route(state: ServiceState = Depends(get_state)) -> Response:
+    """``GET /v1/model``: the card of the weights the planner uses."""
+    return _json(state.card)
+
+
+@router.get("/healthz", summary="Liveness: the process answers")
+async def healthz() -> Response:
+    """Always ``{"status": "ok"}`` while the process runs."""
+    return _json({"status": "ok"})
+
+
+@router.get("/readyz", summary="Readiness: the network is loaded and warmed up")
+async def readyz(request: Request) -> Response:
+    """200 once the network is loaded and warmed up, 503 before."""
+    state: ServiceState = request.app.state.service
+    body = {"ready": state.ready, "model": state.card.get("name")}
+    return json_response(body, 200 if state.ready else 503)
+
+
+@router.get("/metrics", summary="Prometheus metrics")
+async def metrics_route(metrics: ServiceMetrics = Depends(get_metrics)) -> Response:
+    """Request counts and latency histograms by route and status, and planner stage timings."""
+    return Response(metrics.exposition(), media_type="text/plain; version=0.0.4")
+
+
+__all__ = ["PLAN_MEDIA_TYPES", "router"]

@@ -1,0 +1,40 @@
+"""Service configuration: environment variables with the ``SCREWGRASP_`` prefix, validated at start-up."""
+
+from __future__ import annotations
+
+from pydantic import Field, SecretStr
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class ServiceSettings(BaseSettings):
+    """Settings of ``screwgrasp serve`` (each one also ``SCREWGRASP_<NAME>`` in the environment).
+
+    Attributes:
+        host: Interface to bind.
+        port: HTTP port.
+        grpc_port: gRPC port.
+        model: Shipped network the planner loads (checksum verified) and warms up at start.
+        api_token: When set, every ``/v1`` request needs ``Authorization: Bearer <token>``.
+        max_points: Largest cloud accepted (413 above).
+        max_body_bytes: Largest request body accepted (413 above).
+        request_timeout_s: A plan or metric request taking longer answers 504.
+        cors_origins: Origins allowed by CORS; empty (the default) turns CORS off.
+        torch_threads: torch intra-op threads (1 keeps concurrent requests from oversubscribing).
+        dask_scheduler: Dask scheduler address for offline FGE jobs (issue #6).
+        log_level: Python logging level of the JSON logs.
+    """
+
+    model_config = SettingsConfigDict(env_prefix="SCREWGRASP_", extra="ignore")
+
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=1, le=65535)
+    grpc_port: int = Field(50051, ge=1, le=65535)
+    model: str = "v2"
+    api_token: SecretStr | None = None
+    max_points: int = Field(1_000_000, ge=50)
+    max_body_bytes: int = Field(64 * 1024 * 1024, ge=1024)
+    request_timeout_s: float = Field(30.0, gt=0)
+    cors_origins: list[str] = Field(default_factory=list)
+    torch_threads: int = Field(1, ge=1)
+    dask_scheduler: str | None = None
+    log_level: str = "INFO"

@@ -1,0 +1,43 @@
+"""What the service holds for its lifetime: the loaded network (as a scorer) and readiness."""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from models.registry import load_model
+from service.planner.scoring import NetworkScorer
+
+
+@dataclass
+class ServiceState:
+    """The planner's shared resources, created once per process.
+
+    Attributes:
+        scorer: The network scorer every plan uses.
+        card: The model card of the loaded weights.
+        ready: True once the network is loaded and warmed up.
+        started: Start time (``time.time()``).
+    """
+
+    scorer: NetworkScorer | None = None
+    card: dict[str, Any] = field(default_factory=dict)
+    ready: bool = False
+    started: float = field(default_factory=time.time)
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+
+    def load(self, model: str, torch_threads: int = 1) -> None:
+        """Load ``model`` (checksum verified), warm it up on a batch, then mark the state ready."""
+        import torch
+
+        torch.set_num_threads(torch_threads)
+        with self._lock:
+            loaded = load_model(model)
+            loaded.score(np.zeros((512, 12), dtype=np.float32))  # first calls allocate; do them now
+            self.scorer = NetworkScorer(loaded)
+            self.card = {k: v for k, v in loaded.card.items() if k != "curve"}
+            self.ready = True
