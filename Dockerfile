@@ -22,12 +22,16 @@ RUN pip install --index-url "${TORCH_INDEX_URL}" torch==2.13.0 \
     && pip install -c constraints.txt open3d-cpu
 
 COPY pyproject.toml README.md ./
+COPY proto ./proto
+COPY scripts ./scripts
 COPY screwmetric ./screwmetric
 COPY models ./models
 COPY service ./service
 COPY sim_harness ./sim_harness
 COPY screwgrasp ./screwgrasp
-RUN pip install -c constraints.txt . \
+RUN pip install -c constraints.txt grpcio-tools \
+    && scripts/gen_proto.sh python service/grpc/gen \
+    && pip install -c constraints.txt . \
     && useradd --create-home --uid 10001 --shell /usr/sbin/nologin screwgrasp \
     && mkdir -p /data && chown screwgrasp:screwgrasp /data
 

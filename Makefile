@@ -14,7 +14,7 @@ help:
 	@echo "make bench           the SOCP benchmark (fast path vs cvxpy reference)"
 	@echo "make compose-config  validate docker-compose.yml"
 
-$(STAMP): pyproject.toml constraints.txt scripts/install.sh
+$(STAMP): pyproject.toml constraints.txt scripts/install.sh scripts/gen_proto.sh proto/screwgrasp/v1/planner.proto
 	scripts/install.sh $(VENV)
 	@touch $(STAMP)
 

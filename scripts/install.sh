@@ -7,7 +7,8 @@
 # - installs torch==2.13.0 first (the CPU wheel; any other pin pulls a multi-GB CUDA build);
 # - installs open3d-cpu (open3d's API without the 600 MB of GPU code);
 # - installs the project in editable mode with the dev tools, every package pinned by
-#   constraints.txt, so a fresh install is the tested one.
+#   constraints.txt, so a fresh install is the tested one;
+# - generates the gRPC code from proto/ (never committed, never hand-edited).
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
@@ -31,4 +32,5 @@ pip=("$venv/bin/python" -m pip --disable-pip-version-check)
 "${pip[@]}" install -q --upgrade pip wheel "setuptools>=77"
 "${pip[@]}" install -q -c constraints.txt torch==2.13.0 open3d-cpu
 "${pip[@]}" install -q -c constraints.txt -e '.[dev]'
+scripts/gen_proto.sh "$venv/bin/python" service/grpc/gen
 "$venv/bin/python" -c "import torch, open3d, cvxpy, clarabel, pybullet; print('install: ok, torch', torch.__version__, '| open3d', open3d.__version__)"

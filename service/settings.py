@@ -12,7 +12,7 @@ class ServiceSettings(BaseSettings):
     Attributes:
         host: Interface to bind.
         port: HTTP port.
-        grpc_port: gRPC port.
+        grpc_port: gRPC port (0: no gRPC server).
         model: Shipped network the planner loads (checksum verified) and warms up at start.
         api_token: When set, every ``/v1`` request needs ``Authorization: Bearer <token>``.
         max_points: Largest cloud accepted (413 above).
@@ -28,7 +28,7 @@ class ServiceSettings(BaseSettings):
 
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=1, le=65535)
-    grpc_port: int = Field(50051, ge=1, le=65535)
+    grpc_port: int = Field(50051, ge=0, le=65535)
     model: str = "v2"
     api_token: SecretStr | None = None
     max_points: int = Field(1_000_000, ge=50)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +29,7 @@ class ServiceState:
     card: dict[str, Any] = field(default_factory=dict)
     ready: bool = False
     started: float = field(default_factory=time.time)
+    on_ready: list[Callable[[], None]] = field(default_factory=list, repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def load(self, model: str, torch_threads: int = 1) -> None:
@@ -41,3 +43,5 @@ class ServiceState:
             self.scorer = NetworkScorer(loaded)
             self.card = {k: v for k, v in loaded.card.items() if k != "curve"}
             self.ready = True
+        for callback in self.on_ready:
+            callback()

@@ -1,4 +1,8 @@
-"""``screwgrasp serve``: the HTTP service on uvicorn (the planner loaded once per worker)."""
+"""``screwgrasp serve``: HTTP (uvicorn) and gRPC sharing one planner per worker process.
+
+With several workers each process binds the gRPC port too (grpcio sets SO_REUSEPORT), so the
+kernel spreads gRPC connections over them as it does HTTP ones.
+"""
 
 from __future__ import annotations
 
@@ -10,9 +14,12 @@ import typer
 def serve(
     host: Annotated[str | None, typer.Option("--host", help="Interface (SCREWGRASP_HOST, default 127.0.0.1).")] = None,
     port: Annotated[int | None, typer.Option("--port", help="HTTP port (SCREWGRASP_PORT, default 8000).")] = None,
+    grpc_port: Annotated[
+        int | None, typer.Option("--grpc-port", help="gRPC port, 0 for none (SCREWGRASP_GRPC_PORT, default 50051).")
+    ] = None,
     workers: Annotated[int, typer.Option("--workers", min=1, help="uvicorn worker processes.")] = 1,
 ) -> None:
-    """Serve POST /v1/plan, /v1/metric, GET /v1/model, /healthz, /readyz, /metrics (OpenAPI at /docs)."""
+    """Serve HTTP (POST /v1/plan, /v1/metric; GET /v1/model, /healthz, /readyz, /metrics; /docs) and gRPC."""
     import os
 
     import uvicorn
@@ -23,6 +30,8 @@ def serve(
         os.environ["SCREWGRASP_HOST"] = host
     if port is not None:
         os.environ["SCREWGRASP_PORT"] = str(port)
+    if grpc_port is not None:
+        os.environ["SCREWGRASP_GRPC_PORT"] = str(grpc_port)
     settings = ServiceSettings()  # validated here, before anything starts
     uvicorn.run(
         "service.http.app:create_app",

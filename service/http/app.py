@@ -45,11 +45,22 @@ def create_app(settings: ServiceSettings | None = None, state: ServiceState | No
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        grpc_server = None
+        if cfg.grpc_port:
+            from service.grpc.server import build_grpc_server, mark_serving
+
+            grpc_server = build_grpc_server(service_state, cfg, cfg.grpc_port)
+            grpc_server.start()
+            service_state.on_ready.append(lambda: mark_serving(grpc_server))
         if not service_state.ready:
             threading.Thread(
                 target=service_state.load, args=(cfg.model, cfg.torch_threads), name="model-loader", daemon=True
             ).start()
-        yield
+        try:
+            yield
+        finally:
+            if grpc_server is not None:
+                grpc_server.stop(grace=1.0).wait()
 
     app = FastAPI(
         title="screwgrasp",

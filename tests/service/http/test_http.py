@@ -12,8 +12,7 @@ from screwgrasp.benchmarks.scenes import box_scene, pivot_task
 from screwmetric.geometry import load_cloud
 from service.schemas import PlanResponse
 from service.settings import ServiceSettings
-
-from .conftest import running_server
+from tests.service.conftest import running_server
 
 
 def query_for(task, **extra):
@@ -169,13 +168,15 @@ def test_bad_input_gets_its_4xx_and_the_next_request_is_served(client, make, sta
 
 
 def test_point_limit_is_413(loaded_state):
-    with running_server(ServiceSettings(max_points=100), loaded_state) as url:
+    with running_server(ServiceSettings(max_points=100), loaded_state) as running:
+        url = running.url
         response = httpx.post(f"{url}/v1/plan", json=json_body(SCENE.points, TASK), timeout=30)
         assert response.status_code == 413 and response.json()["error"]["code"] == "payload_too_large"
 
 
 def test_bearer_token(loaded_state):
-    with running_server(ServiceSettings(api_token="s3cret"), loaded_state) as url:
+    with running_server(ServiceSettings(api_token="s3cret"), loaded_state) as running:
+        url = running.url
         body = json_body(SCENE.points, TASK)
         missing = httpx.post(f"{url}/v1/plan", json=body, timeout=30)
         assert missing.status_code == 401 and missing.json()["error"]["code"] == "unauthorized"
@@ -187,7 +188,8 @@ def test_bearer_token(loaded_state):
 
 
 def test_timeout_is_504(loaded_state):
-    with running_server(ServiceSettings(request_timeout_s=0.0005), loaded_state) as url:
+    with running_server(ServiceSettings(request_timeout_s=0.0005), loaded_state) as running:
+        url = running.url
         response = httpx.post(f"{url}/v1/plan", json=json_body(SCENE.points, TASK), timeout=30)
         assert response.status_code == 504 and response.json()["error"]["code"] == "timeout"
 
@@ -204,7 +206,8 @@ def test_not_ready_until_the_network_is_loaded():
             release.wait(30)
             super().load(model, torch_threads)
 
-    with running_server(ServiceSettings(), SlowState()) as url:
+    with running_server(ServiceSettings(), SlowState()) as running:
+        url = running.url
         assert httpx.get(f"{url}/healthz").status_code == 200  # alive while loading
         assert httpx.get(f"{url}/readyz").status_code == 503
         early = httpx.post(f"{url}/v1/plan", json=json_body(SCENE.points, TASK), timeout=30)

@@ -7,6 +7,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import NamedTuple
 
 import httpx
 import pytest
@@ -30,10 +31,16 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+class Running(NamedTuple):
+    url: str  # HTTP base URL
+    grpc: str  # gRPC target host:port
+
+
 @contextmanager
-def running_server(settings: ServiceSettings, state: ServiceState | None) -> Iterator[str]:
-    port = free_port()
-    app = create_app(settings.model_copy(update={"port": port}), state=state)
+def running_server(settings: ServiceSettings, state: ServiceState | None) -> Iterator[Running]:
+    """uvicorn (HTTP) and the gRPC server on free loopback ports, in a background thread."""
+    port, grpc_port = free_port(), free_port()
+    app = create_app(settings.model_copy(update={"port": port, "grpc_port": grpc_port}), state=state)
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", access_log=False))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
@@ -43,17 +50,22 @@ def running_server(settings: ServiceSettings, state: ServiceState | None) -> Ite
             raise RuntimeError("uvicorn did not start")
         time.sleep(0.02)
     try:
-        yield f"http://127.0.0.1:{port}"
+        yield Running(f"http://127.0.0.1:{port}", f"127.0.0.1:{grpc_port}")
     finally:
         server.should_exit = True
         thread.join(timeout=10)
 
 
 @pytest.fixture(scope="module")
-def base_url(loaded_state: ServiceState) -> Iterator[str]:
+def server(loaded_state: ServiceState) -> Iterator[Running]:
     settings = ServiceSettings(max_points=100_000, max_body_bytes=4 * 1024 * 1024)
-    with running_server(settings, loaded_state) as url:
-        yield url
+    with running_server(settings, loaded_state) as running:
+        yield running
+
+
+@pytest.fixture(scope="module")
+def base_url(server: Running) -> str:
+    return server.url
 
 
 @pytest.fixture()

@@ -1,0 +1,145 @@
+"""Between the gRPC messages and the pydantic wire schemas.
+
+The wire models then meet the domain types through :mod:`service.convert`, the one converter.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from screwmetric.errors import InvalidPointsError
+from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
+from service.schemas import MetricRequest, MetricResponse, PlanParams, PlanResponse
+
+_OPTIONAL_PLAN = (
+    "frame_id",
+    "bbox_method",
+    "grid_pitch",
+    "threshold",
+    "max_poses",
+    "scorer",
+    "heuristic",
+    "certify",
+    "include_grid",
+)
+_OPTIONAL_METRIC = ("mu", "mu_env", "e_r", "f_max", "mass", "solver")
+
+
+def points_from_bytes(data: bytes) -> NDArray[np.float64]:
+    """Packed little-endian float32 x, y, z triples as an (N, 3) float64 array (no per-point objects)."""
+    if len(data) % 12:
+        raise InvalidPointsError(
+            f"points are float32 x, y, z triples (12 bytes a point); {len(data)} bytes is not a multiple of 12",
+            field="points",
+        )
+    return np.frombuffer(data, dtype="<f4").reshape(-1, 3).astype(np.float64)
+
+
+def _screw(msg: pb.Screw) -> dict[str, list[float]]:
+    return {name: list(getattr(msg, name)) for name in ("axis", "point", "l", "m") if len(getattr(msg, name))}
+
+
+def plan_params_from_proto(msg: pb.PlanRequest) -> dict[str, Any]:
+    """The PlanParams fields a request sets (unset optional fields keep the HTTP defaults)."""
+    data: dict[str, Any] = {name: getattr(msg, name) for name in _OPTIONAL_PLAN if msg.HasField(name)}
+    data["screw"] = _screw(msg.screw)
+    if len(msg.up):
+        data["up"] = list(msg.up)
+    data["env_contacts"] = [{"point": list(e.point), "normal": list(e.normal)} for e in msg.env_contacts]
+    return data
+
+
+def validate_plan_params(data: dict[str, Any]) -> PlanParams:
+    """Validate with the HTTP schema (the same rules on both transports)."""
+    return PlanParams.model_validate(data)
+
+
+def metric_request_from_proto(msg: pb.MetricRequest) -> MetricRequest:
+    """The JSON schema's MetricRequest of a gRPC one."""
+    data: dict[str, Any] = {name: list(getattr(msg, name)) for name in ("c1", "n1", "c2", "n2", "l")}
+    data.update({name: getattr(msg, name) for name in _OPTIONAL_METRIC if msg.HasField(name)})
+    for name in ("gravity", "com"):
+        if len(getattr(msg, name)):
+            data[name] = list(getattr(msg, name))
+    data["env"] = [{"point": list(e.point), "normal": list(e.normal)} for e in msg.env]
+    return MetricRequest.model_validate(data)
+
+
+def metric_response_to_proto(resp: MetricResponse) -> pb.MetricResponse:
+    """A MetricResponse as its gRPC message."""
+    out = pb.MetricResponse(status=resp.status)
+    if resp.eta is not None:
+        out.eta = resp.eta
+    if resp.forces is not None:
+        out.forces.CopyFrom(
+            pb.Forces(
+                fingers=[
+                    pb.FingerForce(force=f.force, normal_force=f.normal_force, torsion=f.torsion)
+                    for f in resp.forces.fingers
+                ],
+                env=[pb.EnvForce(force=e.force) for e in resp.forces.env],
+            )
+        )
+    return out
+
+
+def _frame(frame: Any) -> pb.Frame:
+    return pb.Frame(
+        position=frame.position,
+        quaternion_xyzw=frame.quaternion_xyzw,
+        matrix=[v for row in frame.matrix for v in row],
+    )
+
+
+def plan_response_to_proto(resp: PlanResponse) -> pb.PlanResponse:
+    """A PlanResponse as its gRPC message (matrices row-major)."""
+    box = resp.bounding_box
+    return pb.PlanResponse(
+        frame_id=resp.frame_id,
+        conventions=resp.conventions,
+        object_frame=_frame(resp.object_frame),
+        bounding_box=pb.BoundingBox(
+            method=box.method, center=box.center, rotation=[v for r in box.rotation for v in r], extents=box.extents
+        ),
+        contact_faces=[
+            pb.ContactFaces(
+                index=f.index,
+                normal=f.normal,
+                width=f.width,
+                grid_shape=f.grid_shape,
+                object_frame=_frame(f.object_frame),
+            )
+            for f in resp.contact_faces
+        ],
+        grid=[
+            pb.GridCell(faces=c.faces, ci=c.ci, cj=c.cj, score=c.score, occupied=c.occupied, center=c.center)
+            for c in resp.grid
+        ],
+        region=pb.Region(indices=resp.region.indices, scores=resp.region.scores),
+        poses=[
+            pb.Pose(
+                rank=p.rank,
+                score=p.score,
+                position=p.position,
+                quaternion_xyzw=p.quaternion_xyzw,
+                matrix=[v for row in p.matrix for v in row],
+                pregrasp_position=p.pregrasp_position,
+                pregrasp_quaternion_xyzw=p.pregrasp_quaternion_xyzw,
+                approach=p.approach,
+                closing=p.closing,
+                width=p.width,
+                contacts=[v for c in p.contacts for v in c],
+                approach_face=p.approach_face,
+                faces=p.faces,
+                certificate=None if p.certificate is None else metric_response_to_proto(p.certificate),
+            )
+            for p in resp.poses
+        ],
+        gripper={k: str(v) for k, v in resp.gripper.items()},
+        scorer=resp.scorer,
+        model=resp.model,
+        timing_ms=resp.timing_ms,
+    )

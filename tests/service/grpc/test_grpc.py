@@ -1,0 +1,122 @@
+"""gRPC through a real channel to the server started beside uvicorn."""
+
+import json
+
+import grpc
+import httpx
+import numpy as np
+import pytest
+from grpc_health.v1 import health_pb2, health_pb2_grpc
+from grpc_reflection.v1alpha import reflection_pb2, reflection_pb2_grpc
+
+from screwgrasp.benchmarks.scenes import box_scene, pivot_task
+from screwmetric.geometry import load_cloud
+from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
+from service.grpc.gen.screwgrasp.v1 import planner_pb2_grpc as pb_grpc
+from service.grpc.server import ERROR_METADATA_KEY
+from service.settings import ServiceSettings
+from tests.service.conftest import running_server
+
+
+def request_for(points, task, **extra):
+    return pb.PlanRequest(
+        points=np.asarray(points, "<f4").tobytes(),
+        screw=pb.Screw(axis=task.screw.l.tolist(), point=task.edge_mid.tolist()),
+        env_contacts=[pb.EnvContact(point=e.point, normal=e.normal) for e in task.env],
+        **extra,
+    )
+
+
+@pytest.fixture()
+def stub(server):
+    with grpc.insecure_channel(server.grpc) as channel:
+        yield pb_grpc.GraspPlannerStub(channel)
+
+
+def error_of(exc: grpc.RpcError) -> dict:
+    return json.loads(dict(exc.trailing_metadata())[ERROR_METADATA_KEY])["error"]
+
+
+@pytest.mark.parametrize("name", ["cheezit_cracker_box", "domino_sugar_box"])
+def test_grpc_plan_equals_http(server, stub, real_clouds_dir, name):
+    points = load_cloud(real_clouds_dir / f"{name}.ply").points.astype(np.float32)
+    task = pivot_task(points.astype(np.float64))
+    reply = stub.Plan(request_for(points, task, certify=True), timeout=30)
+    body = {
+        "points": points.astype(np.float64).tolist(),
+        "screw": {"axis": task.screw.l.tolist(), "point": task.edge_mid.tolist()},
+        "env_contacts": [{"point": list(e.point), "normal": list(e.normal)} for e in task.env],
+        "certify": True,
+    }
+    http = httpx.post(f"{server.url}/v1/plan", json=body, timeout=30).json()
+    assert len(reply.poses) == len(http["poses"]) == 10
+    for mine, theirs in zip(reply.poses, http["poses"], strict=True):
+        assert mine.rank == theirs["rank"]
+        assert list(mine.matrix) == [v for row in theirs["matrix"] for v in row]
+        assert list(mine.contacts) == [v for c in theirs["contacts"] for v in c]
+        assert mine.certificate.status == "optimal" and mine.certificate.eta == theirs["certificate"]["eta"]
+    assert list(reply.region.indices) == http["region"]["indices"]
+    assert reply.model == "v2" and reply.frame_id == "base"
+
+
+def test_grpc_metric(stub):
+    reply = stub.Metric(pb.MetricRequest(c1=[0, -0.03, 0], n1=[0, 1, 0], c2=[0, 0.03, 0], n2=[0, -1, 0], l=[1, 0, 0]))
+    assert reply.status == "optimal" and reply.eta == pytest.approx(0.39285, abs=1e-6)
+    infeasible = stub.Metric(
+        pb.MetricRequest(c1=[0.06, -0.03, 0], n1=[0, 1, 0], c2=[0.06, 0.03, 0], n2=[0, -1, 0], l=[1, 0, 0])
+    )
+    assert infeasible.status == "infeasible" and not infeasible.HasField("eta")
+
+
+SCENE = box_scene(n=500)
+TASK = pivot_task(SCENE.points)
+
+
+@pytest.mark.parametrize(
+    ("request_msg", "code"),
+    [
+        (pb.PlanRequest(points=b"\x00" * 13, screw=pb.Screw(axis=[0, 0, 1], point=[0, 0, 0])), "invalid_points"),
+        (request_for(SCENE.points[:10], TASK), "too_few_points"),
+        (request_for(np.full((60, 3), np.nan), TASK), "invalid_points"),
+        (
+            pb.PlanRequest(
+                points=np.asarray(SCENE.points, "<f4").tobytes(), screw=pb.Screw(axis=[0, 0, 3], point=[0, 0, 0])
+            ),
+            "invalid_screw",
+        ),
+        (request_for(SCENE.points, TASK, threshold=2.0), "invalid_input"),
+        (request_for(np.c_[SCENE.points[:, :2], np.zeros(500)], TASK), "degenerate_cloud"),
+        (request_for(box_scene(extents=(0.2, 0.12, 0.2), n=500).points, TASK), "object_too_wide"),
+    ],
+)
+def test_bad_requests_are_invalid_argument_and_the_next_is_served(stub, request_msg, code):
+    with pytest.raises(grpc.RpcError) as info:
+        stub.Plan(request_msg, timeout=30)
+    assert info.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+    assert error_of(info.value)["code"] == code
+    assert len(stub.Plan(request_for(SCENE.points, TASK), timeout=30).poses) > 0
+
+
+def test_health_and_reflection(server):
+    with grpc.insecure_channel(server.grpc) as channel:
+        health = health_pb2_grpc.HealthStub(channel)
+        for service in ("", "screwgrasp.v1.GraspPlanner"):
+            status = health.Check(health_pb2.HealthCheckRequest(service=service), timeout=10).status
+            assert status == health_pb2.HealthCheckResponse.SERVING
+        refl = reflection_pb2_grpc.ServerReflectionStub(channel)
+        replies = refl.ServerReflectionInfo(iter([reflection_pb2.ServerReflectionRequest(list_services="")]))
+        names = {s.name for r in replies for s in r.list_services_response.service}
+        assert "screwgrasp.v1.GraspPlanner" in names and "grpc.health.v1.Health" in names
+
+
+def test_token_and_point_limit(loaded_state):
+    settings = ServiceSettings(api_token="s3cret", max_points=100)
+    with running_server(settings, loaded_state) as running, grpc.insecure_channel(running.grpc) as channel:
+        stub = pb_grpc.GraspPlannerStub(channel)
+        with pytest.raises(grpc.RpcError) as info:
+            stub.Plan(request_for(SCENE.points, TASK), timeout=30)
+        assert info.value.code() == grpc.StatusCode.UNAUTHENTICATED
+        with pytest.raises(grpc.RpcError) as info:
+            stub.Plan(request_for(SCENE.points, TASK), metadata=[("authorization", "Bearer s3cret")], timeout=30)
+        assert info.value.code() == grpc.StatusCode.RESOURCE_EXHAUSTED
+        assert error_of(info.value)["code"] == "payload_too_large"
