@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: demo test test-all lint bench compose-config install clean help
+.PHONY: demo test test-all lint bench compose-config client-check install clean help
 
 help:
 	@echo "make demo            install (when needed) and run the simulated end-to-end demo"
@@ -13,6 +13,7 @@ help:
 	@echo "make lint            ruff and mypy"
 	@echo "make bench           the SOCP benchmark (fast path vs cvxpy reference)"
 	@echo "make compose-config  validate docker-compose.yml"
+	@echo "make client-check    install the client alone in a fresh venv (no torch/open3d/pybullet/cvxpy)"
 
 $(STAMP): pyproject.toml constraints.txt scripts/install.sh scripts/gen_proto.sh proto/screwgrasp/v1/planner.proto
 	scripts/install.sh $(VENV)
@@ -32,10 +33,13 @@ test-all: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(VENV)/bin/mypy screwmetric screwgrasp service models sim_harness
+	$(VENV)/bin/mypy screwmetric screwgrasp service models sim_harness client/screwgrasp_client
 
 bench: $(STAMP)
 	$(VENV)/bin/screwgrasp bench socp --n 200 --json
+
+client-check:
+	scripts/check_client_install.sh
 
 compose-config:
 	@if command -v docker-compose >/dev/null 2>&1; then docker-compose -f docker-compose.yml config -q; \

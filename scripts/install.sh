@@ -32,5 +32,6 @@ pip=("$venv/bin/python" -m pip --disable-pip-version-check)
 "${pip[@]}" install -q --upgrade pip wheel "setuptools>=77"
 "${pip[@]}" install -q -c constraints.txt torch==2.13.0 open3d-cpu
 "${pip[@]}" install -q -c constraints.txt -e '.[dev]'
+"${pip[@]}" install -q -c constraints.txt -e './client[grpc]'
 scripts/gen_proto.sh "$venv/bin/python" service/grpc/gen
 "$venv/bin/python" -c "import torch, open3d, cvxpy, clarabel, pybullet; print('install: ok, torch', torch.__version__, '| open3d', open3d.__version__)"

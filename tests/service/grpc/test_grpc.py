@@ -15,7 +15,7 @@ from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.grpc.gen.screwgrasp.v1 import planner_pb2_grpc as pb_grpc
 from service.grpc.server import ERROR_METADATA_KEY
 from service.settings import ServiceSettings
-from tests.service.conftest import running_server
+from tests.conftest import running_server
 
 
 def request_for(points, task, **extra):

@@ -12,7 +12,7 @@ from screwgrasp.benchmarks.scenes import box_scene, pivot_task
 from screwmetric.geometry import load_cloud
 from service.schemas import PlanResponse
 from service.settings import ServiceSettings
-from tests.service.conftest import running_server
+from tests.conftest import running_server
 
 
 def query_for(task, **extra):

@@ -1,0 +1,39 @@
+"""screwgrasp-client: numpy in, typed results out, over HTTP (sync, async) or gRPC."""
+
+from screwgrasp_client.errors import (
+    AuthenticationError,
+    BadRequestError,
+    GraspServiceError,
+    PayloadTooLargeError,
+    RequestTimeoutError,
+    ServerError,
+    ServiceUnavailableError,
+    TransportError,
+)
+from screwgrasp_client.http import AsyncGraspClient, GraspClient
+from screwgrasp_client.types import MetricResult, PlanResult, Pose
+
+__all__ = [
+    "AsyncGraspClient",
+    "AuthenticationError",
+    "BadRequestError",
+    "GraspClient",
+    "GraspServiceError",
+    "GrpcGraspClient",
+    "MetricResult",
+    "PayloadTooLargeError",
+    "PlanResult",
+    "Pose",
+    "RequestTimeoutError",
+    "ServerError",
+    "ServiceUnavailableError",
+    "TransportError",
+]
+
+
+def __getattr__(name: str) -> object:
+    if name == "GrpcGraspClient":  # imported lazily: grpcio is an optional extra
+        from screwgrasp_client.grpc import GrpcGraspClient
+
+        return GrpcGraspClient
+    raise AttributeError(name)

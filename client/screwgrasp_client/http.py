@@ -1,0 +1,277 @@
+"""HTTP clients: :class:`GraspClient` (sync) and :class:`AsyncGraspClient`, in httpx's style.
+
+Points go as binary float32 little-endian xyz by default (``encoding="binary"``), the parameters
+in the query string; ``encoding="json"`` sends the JSON body instead. Connection errors and 503
+answers are retried with exponential back-off; other errors raise at once.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any, Literal
+
+import httpx
+import numpy as np
+from numpy.typing import ArrayLike
+
+from screwgrasp_client.errors import GraspServiceError, ServiceUnavailableError, TransportError, error_for_status
+from screwgrasp_client.types import MetricResult, PlanResult
+
+Vec = Sequence[float] | ArrayLike
+EnvContacts = Iterable[tuple[Vec, Vec]]
+Encoding = Literal["binary", "json"]
+
+
+def _vec(values: Vec, n: int, name: str) -> list[float]:
+    arr = np.asarray(values, dtype=np.float64).ravel()
+    if arr.shape != (n,):
+        raise GraspServiceError(f"{name} must be {n} numbers", code="invalid_input", field=name)
+    return [float(v) for v in arr]
+
+
+def _points(points: ArrayLike) -> np.ndarray:
+    arr = np.asarray(points)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise GraspServiceError(
+            f"points must have shape (N, 3), got {arr.shape}", code="invalid_points", field="points"
+        )
+    return arr
+
+
+def build_plan_request(points: ArrayLike, encoding: Encoding, options: dict[str, Any]) -> dict[str, Any]:
+    """Httpx request arguments for ``POST /v1/plan`` (content or json, params, headers)."""
+    pts = _points(points)
+    screw: dict[str, list[float]] = {}
+    for key in ("axis", "point", "l", "m"):
+        value = options.pop(f"screw_{key}", None)
+        if value is not None:
+            screw[key] = _vec(value, 3, f"screw_{key}")
+    env = [
+        {"point": _vec(p, 3, "env_contacts"), "normal": _vec(n, 3, "env_contacts")}
+        for p, n in (options.pop("env_contacts", None) or [])
+    ]
+    if options.get("up") is not None:
+        options["up"] = _vec(options["up"], 3, "up")
+    options = {k: v for k, v in options.items() if v is not None}
+    if encoding == "json":
+        body = {"points": pts.astype(np.float64).tolist(), "screw": screw, "env_contacts": env, **options}
+        return {"json": body}
+    params: list[tuple[str, str]] = [(f"screw_{k}", ",".join(map(repr, v))) for k, v in screw.items()]
+    params += [("env_contact", ",".join(map(repr, e["point"] + e["normal"]))) for e in env]
+    for key, value in options.items():
+        if key == "up":
+            params.append(("up", ",".join(map(repr, value))))
+        elif isinstance(value, bool):
+            params.append((key, "true" if value else "false"))
+        else:
+            params.append((key, str(value)))
+    return {
+        "content": np.ascontiguousarray(pts, dtype="<f4").tobytes(),
+        "params": params,
+        "headers": {"content-type": "application/octet-stream"},
+    }
+
+
+def _metric_body(
+    c1: Vec, n1: Vec, c2: Vec, n2: Vec, l: Vec, env: EnvContacts | None, params: dict[str, Any]
+) -> dict[str, Any]:
+    body: dict[str, Any] = {
+        "c1": _vec(c1, 3, "c1"),
+        "n1": _vec(n1, 3, "n1"),
+        "c2": _vec(c2, 3, "c2"),
+        "n2": _vec(n2, 3, "n2"),
+        "l": _vec(l, 3, "l"),
+        "env": [{"point": _vec(p, 3, "env"), "normal": _vec(n, 3, "env")} for p, n in (env or [])],
+    }
+    body.update({k: v for k, v in params.items() if v is not None})
+    return body
+
+
+def _result(response: httpx.Response) -> dict[str, Any]:
+    try:
+        body = response.json()
+    except ValueError:
+        body = {}
+    if response.status_code >= 400:
+        raise error_for_status(response.status_code, body)
+    if not isinstance(body, dict):
+        raise GraspServiceError("the service answered something that is not a JSON object", code="bad_response")
+    return body
+
+
+class _Base:
+    def __init__(self, base_url: str, *, token: str | None, timeout: float, retries: int, encoding: Encoding) -> None:
+        self.base_url = base_url.rstrip("/")
+        self.retries = int(retries)
+        self.encoding: Encoding = encoding
+        self._headers = {"authorization": f"Bearer {token}"} if token else {}
+        self._timeout = timeout
+
+    def _should_retry(self, exc: GraspServiceError, attempt: int) -> bool:
+        return isinstance(exc, ServiceUnavailableError | TransportError) and attempt < self.retries
+
+    @staticmethod
+    def _backoff(attempt: int) -> float:
+        return float(min(2.0, 0.1 * 2**attempt))
+
+
+class GraspClient(_Base):
+    """Synchronous client of the screwgrasp HTTP API.
+
+    Args:
+        base_url: The service, e.g. ``http://127.0.0.1:8000``.
+        token: Bearer token when the service has ``SCREWGRASP_API_TOKEN`` set.
+        timeout: Seconds per request.
+        retries: Retries on connection errors and 503.
+        encoding: ``binary`` (float32 body, the default) or ``json``.
+        transport: An httpx transport (tests inject ``httpx.MockTransport``).
+    """
+
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        *,
+        token: str | None = None,
+        timeout: float = 30.0,
+        retries: int = 2,
+        encoding: Encoding = "binary",
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        super().__init__(base_url, token=token, timeout=timeout, retries=retries, encoding=encoding)
+        self._http = httpx.Client(base_url=self.base_url, headers=self._headers, timeout=timeout, transport=transport)
+
+    def __enter__(self) -> GraspClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the connection pool."""
+        self._http.close()
+
+    def _request(self, method: str, path: str, **kwargs: Any) -> dict[str, Any]:
+        attempt = 0
+        while True:
+            try:
+                try:
+                    response = self._http.request(method, path, **kwargs)
+                except httpx.TimeoutException as exc:
+                    raise GraspServiceError(str(exc) or "timed out", code="timeout") from exc
+                except httpx.TransportError as exc:
+                    raise TransportError(f"cannot reach {self.base_url}: {exc}", code="unreachable") from exc
+                return _result(response)
+            except GraspServiceError as exc:
+                if not self._should_retry(exc, attempt):
+                    raise
+                time.sleep(self._backoff(attempt))
+                attempt += 1
+
+    def plan(
+        self,
+        points: ArrayLike,
+        *,
+        screw_axis: Vec | None = None,
+        screw_point: Vec | None = None,
+        screw_l: Vec | None = None,
+        screw_m: Vec | None = None,
+        env_contacts: EnvContacts | None = None,
+        up: Vec | None = None,
+        frame_id: str | None = None,
+        certify: bool | None = None,
+        max_poses: int | None = None,
+        threshold: float | None = None,
+        grid_pitch: float | None = None,
+        scorer: str | None = None,
+        heuristic: str | None = None,
+        bbox_method: str | None = None,
+        include_grid: bool | None = None,
+    ) -> PlanResult:
+        """Plan grasps of one object's cloud (N, 3) for a task screw (axis + point, or l + m)."""
+        options = {k: v for k, v in locals().items() if k not in ("self", "points")}
+        return PlanResult.from_json(
+            self._request("POST", "/v1/plan", **build_plan_request(points, self.encoding, options))
+        )
+
+    def metric(
+        self, *, c1: Vec, n1: Vec, c2: Vec, n2: Vec, l: Vec, env: EnvContacts | None = None, **params: Any
+    ) -> MetricResult:
+        """The SOCP metric of one contact pair in the object frame (params: mu, e_r, mass, ...)."""
+        return MetricResult.from_json(
+            self._request("POST", "/v1/metric", json=_metric_body(c1, n1, c2, n2, l, env, params))
+        )
+
+    def model(self) -> dict[str, Any]:
+        """The service's model card."""
+        return self._request("GET", "/v1/model")
+
+    def ready(self) -> bool:
+        """Whether the service has loaded its network (``/readyz``)."""
+        try:
+            return bool(self._http.get("/readyz").status_code == 200)
+        except httpx.TransportError:
+            return False
+
+
+class AsyncGraspClient(_Base):
+    """Asynchronous client of the screwgrasp HTTP API (the arguments of :class:`GraspClient`)."""
+
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        *,
+        token: str | None = None,
+        timeout: float = 30.0,
+        retries: int = 2,
+        encoding: Encoding = "binary",
+        transport: httpx.AsyncBaseTransport | None = None,
+    ) -> None:
+        super().__init__(base_url, token=token, timeout=timeout, retries=retries, encoding=encoding)
+        self._http = httpx.AsyncClient(
+            base_url=self.base_url, headers=self._headers, timeout=timeout, transport=transport
+        )
+
+    async def __aenter__(self) -> AsyncGraspClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    async def aclose(self) -> None:
+        """Close the connection pool."""
+        await self._http.aclose()
+
+    async def _request(self, method: str, path: str, **kwargs: Any) -> dict[str, Any]:
+        attempt = 0
+        while True:
+            try:
+                try:
+                    response = await self._http.request(method, path, **kwargs)
+                except httpx.TimeoutException as exc:
+                    raise GraspServiceError(str(exc) or "timed out", code="timeout") from exc
+                except httpx.TransportError as exc:
+                    raise TransportError(f"cannot reach {self.base_url}: {exc}", code="unreachable") from exc
+                return _result(response)
+            except GraspServiceError as exc:
+                if not self._should_retry(exc, attempt):
+                    raise
+                await asyncio.sleep(self._backoff(attempt))
+                attempt += 1
+
+    async def plan(self, points: ArrayLike, **options: Any) -> PlanResult:
+        """As :meth:`GraspClient.plan`."""
+        args = build_plan_request(points, self.encoding, dict(options))
+        return PlanResult.from_json(await self._request("POST", "/v1/plan", **args))
+
+    async def metric(
+        self, *, c1: Vec, n1: Vec, c2: Vec, n2: Vec, l: Vec, env: EnvContacts | None = None, **params: Any
+    ) -> MetricResult:
+        """As :meth:`GraspClient.metric`."""
+        body = _metric_body(c1, n1, c2, n2, l, env, params)
+        return MetricResult.from_json(await self._request("POST", "/v1/metric", json=body))
+
+    async def model(self) -> dict[str, Any]:
+        """The service's model card."""
+        return await self._request("GET", "/v1/model")

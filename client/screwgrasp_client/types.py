@@ -1,0 +1,156 @@
+"""Typed results of the service, with numpy arrays for vectors and poses (request frame, metres)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MetricResult:
+    """The SOCP metric of one contact pair.
+
+    Attributes:
+        eta: Largest net moment about the task direction, N m; ``None`` unless feasible.
+        status: ``optimal``, ``infeasible``, ...
+        finger_forces: Shape (2, 3), N, or ``None``.
+        finger_torsions: Shape (2,), N m, or ``None``.
+        env_forces: Shape (K, 3), N, or ``None``.
+    """
+
+    eta: float | None
+    status: str
+    finger_forces: Array | None = None
+    finger_torsions: Array | None = None
+    env_forces: Array | None = None
+
+    @classmethod
+    def from_json(cls, body: dict[str, Any]) -> MetricResult:
+        """Parse ``{"eta", "status", "forces"}``."""
+        forces = body.get("forces")
+        if not forces:
+            return cls(body.get("eta"), body["status"])
+        fingers = forces["fingers"]
+        return cls(
+            body.get("eta"),
+            body["status"],
+            np.array([f["force"] for f in fingers], dtype=np.float64),
+            np.array([f["torsion"] for f in fingers], dtype=np.float64),
+            np.array([e["force"] for e in forces["env"]], dtype=np.float64).reshape(-1, 3),
+        )
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A ranked TCP pose (z = approach, y = closing) in the request frame.
+
+    Attributes:
+        rank: 1 for the best.
+        score: The cell score that ranks it, in [0, 1].
+        matrix: ``T_request,TCP``, shape (4, 4).
+        position: Shape (3,), metres.
+        quaternion_xyzw: Shape (4,).
+        pregrasp_position: Shape (3,), metres (backed off along the approach).
+        pregrasp_quaternion_xyzw: Shape (4,).
+        approach: Unit approach direction, shape (3,).
+        closing: Unit closing direction, shape (3,).
+        width: Opening before closing, metres.
+        contacts: The finger contacts, shape (2, 3), metres.
+        approach_face: ``+z``, ``+x`` or ``-x`` of the object frame.
+        certificate: The SOCP at the contacts when ``certify`` was asked.
+    """
+
+    rank: int
+    score: float
+    matrix: Array
+    position: Array
+    quaternion_xyzw: Array
+    pregrasp_position: Array
+    pregrasp_quaternion_xyzw: Array
+    approach: Array
+    closing: Array
+    width: float
+    contacts: Array
+    approach_face: str
+    certificate: MetricResult | None = None
+
+    @property
+    def pregrasp_matrix(self) -> Array:
+        """The pre-grasp pose as a 4x4 matrix."""
+        out = self.matrix.copy()
+        out[:3, 3] = self.pregrasp_position
+        return out
+
+    @classmethod
+    def from_json(cls, body: dict[str, Any]) -> Pose:
+        """Parse one entry of ``poses``."""
+        cert = body.get("certificate")
+        return cls(
+            rank=int(body["rank"]),
+            score=float(body["score"]),
+            matrix=np.asarray(body["matrix"], dtype=np.float64).reshape(4, 4),
+            position=np.asarray(body["position"], dtype=np.float64),
+            quaternion_xyzw=np.asarray(body["quaternion_xyzw"], dtype=np.float64),
+            pregrasp_position=np.asarray(body["pregrasp_position"], dtype=np.float64),
+            pregrasp_quaternion_xyzw=np.asarray(body["pregrasp_quaternion_xyzw"], dtype=np.float64),
+            approach=np.asarray(body["approach"], dtype=np.float64),
+            closing=np.asarray(body["closing"], dtype=np.float64),
+            width=float(body["width"]),
+            contacts=np.asarray(body["contacts"], dtype=np.float64).reshape(2, 3),
+            approach_face=str(body["approach_face"]),
+            certificate=None if cert is None else MetricResult.from_json(cert),
+        )
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A plan: ranked poses, the grasping region and the box, in the request frame.
+
+    Attributes:
+        frame_id: The request frame's name.
+        poses: Ranked poses, best first.
+        region_indices: Indices of the request's points in the ideal grasping region.
+        region_scores: Their scores.
+        box_center: Bounding-box centre, shape (3,).
+        box_rotation: Box axes as columns, shape (3, 3).
+        box_extents: Box sizes, shape (3,).
+        object_frame: ``T_request,O``, shape (4, 4).
+        model: The network (or ``socp``) that scored the grid.
+        timing_ms: The service's stage timings.
+        raw: The whole response body.
+    """
+
+    frame_id: str
+    poses: list[Pose]
+    region_indices: NDArray[np.int64]
+    region_scores: Array
+    box_center: Array
+    box_rotation: Array
+    box_extents: Array
+    object_frame: Array
+    model: str
+    timing_ms: dict[str, float]
+    raw: dict[str, Any] = field(repr=False)
+
+    @classmethod
+    def from_json(cls, body: dict[str, Any]) -> PlanResult:
+        """Parse the response body of ``POST /v1/plan``."""
+        box = body["bounding_box"]
+        return cls(
+            frame_id=body["frame_id"],
+            poses=[Pose.from_json(p) for p in body["poses"]],
+            region_indices=np.asarray(body["region"]["indices"], dtype=np.int64),
+            region_scores=np.asarray(body["region"]["scores"], dtype=np.float64),
+            box_center=np.asarray(box["center"], dtype=np.float64),
+            box_rotation=np.asarray(box["rotation"], dtype=np.float64),
+            box_extents=np.asarray(box["extents"], dtype=np.float64),
+            object_frame=np.asarray(body["object_frame"]["matrix"], dtype=np.float64),
+            model=body["model"],
+            timing_ms=dict(body["timing_ms"]),
+            raw=body,
+        )
