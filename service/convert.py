@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pydantic
 
@@ -12,19 +14,7 @@ from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
 from service.planner.types import EnvContact, PlanOptions, PlanResult
-from service.schemas import (
-    BoundingBoxOut,
-    ContactFacesOut,
-    GridCellOut,
-    MetricRequest,
-    MetricResponse,
-    PlanParams,
-    PlanResponse,
-    PoseFrameOut,
-    PoseOut,
-    RegionOut,
-    ScrewIn,
-)
+from service.schemas import MetricRequest, MetricResponse, PlanParams, PlanResponse, ScrewIn
 
 
 def error_from_validation(exc: pydantic.ValidationError) -> InvalidInputError:
@@ -108,66 +98,91 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
     return screw, options
 
 
-def _frame(matrix: np.ndarray) -> PoseFrameOut:
-    pose = pose_from_matrix(matrix)
-    return PoseFrameOut(
-        position=pose.position.tolist(), quaternion_xyzw=pose.quaternion_xyzw.tolist(), matrix=matrix.tolist()
-    )
+def _frame(matrix: np.ndarray) -> dict[str, list[float] | list[list[float]]]:
+    pose = pose_from_matrix(matrix, validate=False)  # built by the planner as rigid transforms
+    return {
+        "position": pose.position.tolist(),
+        "quaternion_xyzw": pose.quaternion_xyzw.tolist(),
+        "matrix": matrix.tolist(),
+    }
 
 
-def plan_result_to_wire(result: PlanResult, frame_id: str, bbox_method: str = "gravity") -> PlanResponse:
-    """The response body of a plan (DESIGN.md section 8), everything in the request frame."""
+def _metric_body(result: MetricResult) -> dict[str, Any]:
+    return result.to_dict()
+
+
+def plan_result_to_body(result: PlanResult, frame_id: str, bbox_method: str = "gravity") -> dict[str, Any]:
+    """The response body of a plan (DESIGN.md section 8) as plain JSON data, request frame.
+
+    It has exactly the fields of :class:`~service.schemas.PlanResponse` (a test validates it) but is
+    built without pydantic, since it sits on the hot path of every request.
+    """
     box = result.bounding_box
     poses = []
     for p in result.poses:
-        pose = pose_from_matrix(p.matrix)
-        pre = pose_from_matrix(p.pregrasp_matrix)
+        pose = pose_from_matrix(p.matrix, validate=False)
+        pre = pose_from_matrix(p.pregrasp_matrix, validate=False)
         poses.append(
-            PoseOut(
-                rank=p.rank,
-                score=p.score,
-                position=pose.position.tolist(),
-                quaternion_xyzw=pose.quaternion_xyzw.tolist(),
-                matrix=p.matrix.tolist(),
-                pregrasp_position=pre.position.tolist(),
-                pregrasp_quaternion_xyzw=pre.quaternion_xyzw.tolist(),
-                approach=p.approach.tolist(),
-                closing=p.closing.tolist(),
-                width=p.width,
-                contacts=p.contacts.tolist(),
-                approach_face=p.approach_face,
-                faces=p.faces,
-                certificate=None if p.certificate is None else metric_result_to_wire(p.certificate),
-            )
+            {
+                "rank": p.rank,
+                "score": p.score,
+                "position": pose.position.tolist(),
+                "quaternion_xyzw": pose.quaternion_xyzw.tolist(),
+                "matrix": p.matrix.tolist(),
+                "pregrasp_position": pre.position.tolist(),
+                "pregrasp_quaternion_xyzw": pre.quaternion_xyzw.tolist(),
+                "approach": p.approach.tolist(),
+                "closing": p.closing.tolist(),
+                "width": p.width,
+                "contacts": p.contacts.tolist(),
+                "approach_face": p.approach_face,
+                "faces": p.faces,
+                "certificate": None if p.certificate is None else _metric_body(p.certificate),
+            }
         )
-    return PlanResponse(
-        frame_id=frame_id,
-        conventions=CONVENTIONS,
-        object_frame=_frame(result.object_frame),
-        bounding_box=BoundingBoxOut(
-            method=bbox_method, center=box.center.tolist(), rotation=box.rotation.tolist(), extents=box.extents.tolist()
-        ),
-        contact_faces=[
-            ContactFacesOut(
-                index=f.index,
-                normal=f.frame.rotation[:, 1].tolist(),
-                width=f.width,
-                grid_shape=list(f.grid_shape),
-                object_frame=_frame(f.frame.transform()),
-            )
+    return {
+        "frame_id": frame_id,
+        "conventions": CONVENTIONS,
+        "object_frame": _frame(result.object_frame),
+        "bounding_box": {
+            "method": bbox_method,
+            "center": box.center.tolist(),
+            "rotation": box.rotation.tolist(),
+            "extents": box.extents.tolist(),
+        },
+        "contact_faces": [
+            {
+                "index": f.index,
+                "normal": f.frame.rotation[:, 1].tolist(),
+                "width": f.width,
+                "grid_shape": list(f.grid_shape),
+                "object_frame": _frame(f.frame.transform()),
+            }
             for f in result.contact_faces
         ],
-        grid=[
-            GridCellOut(faces=c.faces, ci=c.ci, cj=c.cj, score=c.score, occupied=c.occupied, center=c.center.tolist())
+        "grid": [
+            {
+                "faces": c.faces,
+                "ci": c.ci,
+                "cj": c.cj,
+                "score": c.score,
+                "occupied": c.occupied,
+                "center": c.center.tolist(),
+            }
             for c in result.grid
         ],
-        region=RegionOut(indices=result.region_indices.tolist(), scores=result.region_scores.tolist()),
-        poses=poses,
-        gripper=result.gripper.to_dict(),
-        scorer=result.scorer,
-        model=result.model,
-        timing_ms=result.timing_ms,
-    )
+        "region": {"indices": result.region_indices.tolist(), "scores": result.region_scores.tolist()},
+        "poses": poses,
+        "gripper": result.gripper.to_dict(),
+        "scorer": result.scorer,
+        "model": result.model,
+        "timing_ms": result.timing_ms,
+    }
+
+
+def plan_result_to_wire(result: PlanResult, frame_id: str, bbox_method: str = "gravity") -> PlanResponse:
+    """The response body as the validated :class:`~service.schemas.PlanResponse` model."""
+    return PlanResponse.model_validate(plan_result_to_body(result, frame_id, bbox_method))
 
 
 #: Conventions repeated in every plan response (DESIGN.md section 3).

@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 import httpx
 import numpy as np
+import pydantic_core
 from numpy.typing import ArrayLike
 
 from screwgrasp_client.errors import GraspServiceError, ServiceUnavailableError, TransportError, error_for_status
@@ -57,7 +58,8 @@ def build_plan_request(points: ArrayLike, encoding: Encoding, options: dict[str,
     options = {k: v for k, v in options.items() if v is not None}
     if encoding == "json":
         body = {"points": pts.astype(np.float64).tolist(), "screw": screw, "env_contacts": env, **options}
-        return {"json": body}
+        # pydantic-core's encoder is far faster than the standard library's on 10^4 float triples.
+        return {"content": pydantic_core.to_json(body), "headers": {"content-type": "application/json"}}
     params: list[tuple[str, str]] = [(f"screw_{k}", ",".join(map(repr, v))) for k, v in screw.items()]
     params += [("env_contact", ",".join(map(repr, e["point"] + e["normal"]))) for e in env]
     for key, value in options.items():
@@ -91,7 +93,7 @@ def _metric_body(
 
 def _result(response: httpx.Response) -> dict[str, Any]:
     try:
-        body = response.json()
+        body = pydantic_core.from_json(response.content) if response.content else {}
     except ValueError:
         body = {}
     if response.status_code >= 400:

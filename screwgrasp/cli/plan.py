@@ -86,7 +86,7 @@ def plan(
         cloud_data = load_cloud(cloud)
         pair_scorer = network_scorer(model) if options.scorer == "network" else None
         result = run_plan(cloud_data.points, screw, options, scorer=pair_scorer)
-        body = plan_result_to_wire(result, frame_id, bbox)
+        body = plan_result_to_wire(result, frame_id, bbox)  # validated: the CLI is not on a hot path
         if rerun is not None:
             from service.planner.rerun_log import write_plan_recording
 

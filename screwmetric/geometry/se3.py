@@ -152,7 +152,7 @@ def rotation_from_quaternion(quaternion_xyzw: ArrayLike) -> Matrix:
     )
 
 
-def quaternion_from_rotation(rotation: ArrayLike) -> Vector:
+def quaternion_from_rotation(rotation: ArrayLike, *, validate: bool = True) -> Vector:
     """Unit quaternion ``(x, y, z, w)`` with ``w >= 0`` of a rotation matrix.
 
     Uses Shepperd's method (branch on the largest of trace and diagonal), which is accurate for
@@ -160,11 +160,12 @@ def quaternion_from_rotation(rotation: ArrayLike) -> Vector:
 
     Args:
         rotation: Shape (3, 3), a proper rotation.
+        validate: Check that it is one (skip only for matrices built as rotations).
 
     Returns:
         Shape (4,).
     """
-    r = validate_rotation(rotation)
+    r = validate_rotation(rotation) if validate else np.asarray(rotation, dtype=np.float64)
     trace = float(np.trace(r))
     diag = np.diag(r)
     k = int(np.argmax([trace, *diag]))
@@ -193,11 +194,15 @@ def matrix_from_pose(position: ArrayLike, quaternion_xyzw: ArrayLike) -> Matrix:
     return make_transform(rotation_from_quaternion(quaternion_xyzw), p)
 
 
-def pose_from_matrix(transform: ArrayLike) -> Pose:
+def pose_from_matrix(transform: ArrayLike, *, validate: bool = True) -> Pose:
     """Split a rigid transform into position and quaternion ``(x, y, z, w)``.
+
+    Args:
+        transform: Shape (4, 4).
+        validate: Check that it is a rigid transform (skip only for matrices built as ones).
 
     Raises:
         InvalidTransformError: ``transform`` is not a rigid transform.
     """
-    t = validate_transform(transform)
-    return Pose(t[:3, 3].copy(), quaternion_from_rotation(t[:3, :3]))
+    t = validate_transform(transform) if validate else np.asarray(transform, dtype=np.float64)
+    return Pose(t[:3, 3].copy(), quaternion_from_rotation(t[:3, :3], validate=validate))

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from screwmetric.errors import InvalidPointsError
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
-from service.schemas import MetricRequest, MetricResponse, PlanParams, PlanResponse
+from service.schemas import MetricRequest, PlanParams
 
 _OPTIONAL_PLAN = (
     "frame_id",
@@ -68,78 +68,79 @@ def metric_request_from_proto(msg: pb.MetricRequest) -> MetricRequest:
     return MetricRequest.model_validate(data)
 
 
-def metric_response_to_proto(resp: MetricResponse) -> pb.MetricResponse:
-    """A MetricResponse as its gRPC message."""
-    out = pb.MetricResponse(status=resp.status)
-    if resp.eta is not None:
-        out.eta = resp.eta
-    if resp.forces is not None:
+def metric_response_to_proto(resp: dict[str, Any]) -> pb.MetricResponse:
+    """A metric body ``{"eta", "status", "forces"}`` as its gRPC message."""
+    out = pb.MetricResponse(status=resp["status"])
+    if resp.get("eta") is not None:
+        out.eta = resp["eta"]
+    forces = resp.get("forces")
+    if forces is not None:
         out.forces.CopyFrom(
             pb.Forces(
                 fingers=[
-                    pb.FingerForce(force=f.force, normal_force=f.normal_force, torsion=f.torsion)
-                    for f in resp.forces.fingers
+                    pb.FingerForce(force=f["force"], normal_force=f["normal_force"], torsion=f["torsion"])
+                    for f in forces["fingers"]
                 ],
-                env=[pb.EnvForce(force=e.force) for e in resp.forces.env],
+                env=[pb.EnvForce(force=e["force"]) for e in forces["env"]],
             )
         )
     return out
 
 
-def _frame(frame: Any) -> pb.Frame:
+def _frame(frame: dict[str, Any]) -> pb.Frame:
     return pb.Frame(
-        position=frame.position,
-        quaternion_xyzw=frame.quaternion_xyzw,
-        matrix=[v for row in frame.matrix for v in row],
+        position=frame["position"],
+        quaternion_xyzw=frame["quaternion_xyzw"],
+        matrix=[v for row in frame["matrix"] for v in row],
     )
 
 
-def plan_response_to_proto(resp: PlanResponse) -> pb.PlanResponse:
-    """A PlanResponse as its gRPC message (matrices row-major)."""
-    box = resp.bounding_box
+def plan_response_to_proto(body: dict[str, Any]) -> pb.PlanResponse:
+    """A plan response body (:func:`service.convert.plan_result_to_body`) as its gRPC message."""
+    box = body["bounding_box"]
     return pb.PlanResponse(
-        frame_id=resp.frame_id,
-        conventions=resp.conventions,
-        object_frame=_frame(resp.object_frame),
+        frame_id=body["frame_id"],
+        conventions=body["conventions"],
+        object_frame=_frame(body["object_frame"]),
         bounding_box=pb.BoundingBox(
-            method=box.method, center=box.center, rotation=[v for r in box.rotation for v in r], extents=box.extents
+            method=box["method"],
+            center=box["center"],
+            rotation=[v for r in box["rotation"] for v in r],
+            extents=box["extents"],
         ),
         contact_faces=[
             pb.ContactFaces(
-                index=f.index,
-                normal=f.normal,
-                width=f.width,
-                grid_shape=f.grid_shape,
-                object_frame=_frame(f.object_frame),
+                index=f["index"],
+                normal=f["normal"],
+                width=f["width"],
+                grid_shape=f["grid_shape"],
+                object_frame=_frame(f["object_frame"]),
             )
-            for f in resp.contact_faces
+            for f in body["contact_faces"]
         ],
-        grid=[
-            pb.GridCell(faces=c.faces, ci=c.ci, cj=c.cj, score=c.score, occupied=c.occupied, center=c.center)
-            for c in resp.grid
-        ],
-        region=pb.Region(indices=resp.region.indices, scores=resp.region.scores),
+        grid=[pb.GridCell(**c) for c in body["grid"]],
+        region=pb.Region(indices=body["region"]["indices"], scores=body["region"]["scores"]),
         poses=[
             pb.Pose(
-                rank=p.rank,
-                score=p.score,
-                position=p.position,
-                quaternion_xyzw=p.quaternion_xyzw,
-                matrix=[v for row in p.matrix for v in row],
-                pregrasp_position=p.pregrasp_position,
-                pregrasp_quaternion_xyzw=p.pregrasp_quaternion_xyzw,
-                approach=p.approach,
-                closing=p.closing,
-                width=p.width,
-                contacts=[v for c in p.contacts for v in c],
-                approach_face=p.approach_face,
-                faces=p.faces,
-                certificate=None if p.certificate is None else metric_response_to_proto(p.certificate),
+                rank=p["rank"],
+                score=p["score"],
+                position=p["position"],
+                quaternion_xyzw=p["quaternion_xyzw"],
+                matrix=[v for row in p["matrix"] for v in row],
+                pregrasp_position=p["pregrasp_position"],
+                pregrasp_quaternion_xyzw=p["pregrasp_quaternion_xyzw"],
+                approach=p["approach"],
+                closing=p["closing"],
+                width=p["width"],
+                contacts=[v for c in p["contacts"] for v in c],
+                approach_face=p["approach_face"],
+                faces=p["faces"],
+                certificate=None if p["certificate"] is None else metric_response_to_proto(p["certificate"]),
             )
-            for p in resp.poses
+            for p in body["poses"]
         ],
-        gripper={k: str(v) for k, v in resp.gripper.items()},
-        scorer=resp.scorer,
-        model=resp.model,
-        timing_ms=resp.timing_ms,
+        gripper={k: str(v) for k, v in body["gripper"].items()},
+        scorer=body["scorer"],
+        model=body["model"],
+        timing_ms=body["timing_ms"],
     )

@@ -32,9 +32,8 @@ from screwmetric.socp import solve_fast, solve_reference
 from service.convert import (
     error_from_validation,
     metric_request_to_domain,
-    metric_result_to_wire,
     plan_params_to_domain,
-    plan_result_to_wire,
+    plan_result_to_body,
 )
 from service.grpc.convert import (
     metric_request_from_proto,
@@ -126,7 +125,7 @@ class GraspPlannerServicer(pb_grpc.GraspPlannerServicer):
             screw, options = plan_params_to_domain(params)
             scorer = state.scorer if options.scorer == "network" else None
             result = plan(points, screw, options, scorer=scorer)
-            return plan_response_to_proto(plan_result_to_wire(result, params.frame_id, params.bbox_method))
+            return plan_response_to_proto(plan_result_to_body(result, params.frame_id, params.bbox_method))
 
         return self._guard(context, work)
 
@@ -137,7 +136,7 @@ class GraspPlannerServicer(pb_grpc.GraspPlannerServicer):
             body = metric_request_from_proto(request)
             instance, params = metric_request_to_domain(body)
             solve = solve_reference if body.solver == "reference" else solve_fast
-            return metric_response_to_proto(metric_result_to_wire(solve(instance, params)))
+            return metric_response_to_proto(solve(instance, params).to_dict())
 
         return self._guard(context, work)
 

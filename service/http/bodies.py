@@ -125,6 +125,7 @@ def parse_plan(
         except pydantic.ValidationError as exc:
             raise error_from_validation(exc) from exc
         points = np.asarray(request.points, dtype=np.float64).reshape(-1, 3)
+        request.points = []  # drop the 10^4 Python lists now: the garbage collector would walk them
         params = request
     elif content_type == "application/octet-stream":
         if len(body) % 12:

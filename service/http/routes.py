@@ -18,7 +18,7 @@ from service.convert import (
     metric_request_to_domain,
     metric_result_to_wire,
     plan_params_to_domain,
-    plan_result_to_wire,
+    plan_result_to_body,
 )
 from service.http.bodies import PLAN_MEDIA_TYPES, media_type, parse_plan, read_body
 from service.http.deps import get_metrics, get_settings, get_state, require_token
@@ -101,7 +101,7 @@ async def plan_route(
     scorer = state.scorer if options.scorer == "network" else None
     result = await _run(settings, plan, points, screw, options, scorer=scorer)
     metrics.observe_stages(result.timing_ms)
-    return _json(plan_result_to_wire(result, params.frame_id, params.bbox_method).model_dump(mode="json"))
+    return _json(plan_result_to_body(result, params.frame_id, params.bbox_method))
 
 
 @router.post(
