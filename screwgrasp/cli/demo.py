@@ -13,7 +13,7 @@ DEMO_PARTS = (
     ("geometry and the SOCP metric", True),
     ("training data and the metric network", True),
     ("planner (region, poses, FGE)", True),
-    ("HTTP + gRPC service and client", False),
+    ("HTTP + gRPC service and client", True),
     ("FGE worker on Dask", False),
     ("PyBullet harness and the study", False),
 )
