@@ -6,8 +6,9 @@ from typing import Any
 
 import numpy as np
 import pydantic
+from numpy.typing import NDArray
 
-from screwmetric.errors import InvalidInputError, InvalidScrewError
+from screwmetric.errors import InvalidInputError, InvalidPointsError, InvalidScrewError
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
 from screwmetric.geometry.se3 import pose_from_matrix
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
@@ -58,6 +59,16 @@ def metric_request_to_domain(request: MetricRequest) -> tuple[GraspInstance, Met
 def metric_result_to_wire(result: MetricResult) -> MetricResponse:
     """The wire form of a metric result."""
     return MetricResponse.model_validate(result.to_dict())
+
+
+def points_from_bytes(data: bytes) -> NDArray[np.float64]:
+    """Packed little-endian float32 x, y, z triples as an (N, 3) float64 array (no per-point objects)."""
+    if len(data) % 12:
+        raise InvalidPointsError(
+            f"points are float32 x, y, z triples (12 bytes a point); {len(data)} bytes is not a multiple of 12",
+            field="points",
+        )
+    return np.frombuffer(data, dtype="<f4").reshape(-1, 3).astype(np.float64)
 
 
 def screw_to_domain(screw: ScrewIn) -> Screw:

@@ -7,10 +7,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
-from screwmetric.errors import InvalidPointsError
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.schemas import MetricRequest, PlanParams
 
@@ -26,16 +22,6 @@ _OPTIONAL_PLAN = (
     "include_grid",
 )
 _OPTIONAL_METRIC = ("mu", "mu_env", "e_r", "f_max", "mass", "solver")
-
-
-def points_from_bytes(data: bytes) -> NDArray[np.float64]:
-    """Packed little-endian float32 x, y, z triples as an (N, 3) float64 array (no per-point objects)."""
-    if len(data) % 12:
-        raise InvalidPointsError(
-            f"points are float32 x, y, z triples (12 bytes a point); {len(data)} bytes is not a multiple of 12",
-            field="points",
-        )
-    return np.frombuffer(data, dtype="<f4").reshape(-1, 3).astype(np.float64)
 
 
 def _screw(msg: pb.Screw) -> dict[str, list[float]]:

@@ -34,13 +34,13 @@ from service.convert import (
     metric_request_to_domain,
     plan_params_to_domain,
     plan_result_to_body,
+    points_from_bytes,
 )
 from service.grpc.convert import (
     metric_request_from_proto,
     metric_response_to_proto,
     plan_params_from_proto,
     plan_response_to_proto,
-    points_from_bytes,
     validate_plan_params,
 )
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb

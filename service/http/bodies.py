@@ -25,7 +25,7 @@ from screwmetric.errors import (
     PayloadTooLargeError,
     UnsupportedMediaTypeError,
 )
-from service.convert import error_from_validation
+from service.convert import error_from_validation, points_from_bytes
 from service.schemas import PlanParams, PlanRequest
 
 PLAN_MEDIA_TYPES = ("application/json", "application/octet-stream", "application/x-npy")
@@ -128,13 +128,7 @@ def parse_plan(
         request.points = []  # drop the 10^4 Python lists now: the garbage collector would walk them
         params = request
     elif content_type == "application/octet-stream":
-        if len(body) % 12:
-            raise InvalidPointsError(
-                f"a binary cloud is float32 x, y, z triples (12 bytes a point); "
-                f"{len(body)} bytes is not a multiple of 12",
-                field="points",
-            )
-        points = np.frombuffer(body, dtype="<f4").reshape(-1, 3).astype(np.float64)
+        points = points_from_bytes(body)
         params = params_from_query(query)
     elif content_type == "application/x-npy":
         try:
