@@ -137,3 +137,10 @@ class RequestTimeoutError(ScrewGraspError):
 
     code = "timeout"
     http_status = 504
+
+
+class NotFoundError(ScrewGraspError):
+    """The resource asked for does not exist (HTTP 404); check the id."""
+
+    code = "not_found"
+    http_status = 404

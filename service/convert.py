@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import base64
+import binascii
 from typing import Any
 
 import numpy as np
@@ -15,7 +17,20 @@ from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
 from service.planner.types import EnvContact, PlanOptions, PlanResult
-from service.schemas import MetricRequest, MetricResponse, PlanParams, PlanResponse, ScrewIn
+from service.schemas import (
+    CloudIn,
+    ErrorOut,
+    EvaluationOut,
+    FgeOut,
+    MetricRequest,
+    MetricResponse,
+    PlanParams,
+    PlanResponse,
+    ScrewIn,
+    TrialIn,
+)
+from service.worker.store import Evaluation
+from service.worker.trial import Trial
 
 
 def error_from_validation(exc: pydantic.ValidationError) -> InvalidInputError:
@@ -203,3 +218,67 @@ CONVENTIONS = {
     "quaternion": "xyzw",
     "tcp": "z = approach (into the object), y = closing direction, x = y x z; origin midway between the fingertips",
 }
+
+
+def cloud_to_wire(points: NDArray[np.floating[Any]]) -> CloudIn:
+    """A cloud as the packed base64 float32 form of trial files.
+
+    Args:
+        points: Shape (N, 3), metres.
+    """
+    arr = np.ascontiguousarray(np.asarray(points, dtype="<f4").reshape(-1, 3))
+    return CloudIn(count=int(arr.shape[0]), data=base64.b64encode(arr.tobytes()).decode("ascii"))
+
+
+def cloud_to_domain(cloud: CloudIn) -> NDArray[np.float64]:
+    """Decode a trial's cloud to an (N, 3) float64 array.
+
+    Raises:
+        InvalidPointsError: bad base64 or a length that disagrees with ``count``.
+    """
+    try:
+        raw = base64.b64decode(cloud.data, validate=True)
+    except (binascii.Error, ValueError) as exc:
+        raise InvalidPointsError("cloud.data is not valid base64", field="cloud.data") from exc
+    points = points_from_bytes(raw)
+    if points.shape[0] != cloud.count:
+        raise InvalidPointsError(
+            f"cloud.count is {cloud.count} but cloud.data holds {points.shape[0]} points", field="cloud.count"
+        )
+    return points
+
+
+def trial_to_domain(trial: TrialIn) -> Trial:
+    """The decoded :class:`~service.worker.trial.Trial` of a trial document."""
+    screw, options = plan_params_to_domain(trial.plan)
+    return Trial(
+        trial_id=trial.trial_id,
+        object=trial.object,
+        task=trial.task,
+        seed=trial.seed,
+        source=trial.source,
+        points=cloud_to_domain(trial.cloud),
+        frame_id=trial.plan.frame_id,
+        screw=screw,
+        options=options,
+        response=trial.response,
+        meta=dict(trial.meta),
+    )
+
+
+def evaluation_to_body(evaluation: Evaluation) -> dict[str, Any]:
+    """The ``GET /v1/evaluations/{id}`` body (an :class:`~service.schemas.EvaluationOut`)."""
+    return EvaluationOut(
+        id=evaluation.id,
+        status=evaluation.status,
+        trial_id=evaluation.trial_id,
+        object=evaluation.object,
+        task=evaluation.task,
+        k=evaluation.k,
+        m=evaluation.m,
+        backend=evaluation.backend,
+        submitted_at=evaluation.submitted_at,
+        finished_at=evaluation.finished_at,
+        result=None if evaluation.result is None else FgeOut.model_validate(evaluation.result),
+        error=None if evaluation.error is None else ErrorOut.model_validate(evaluation.error),
+    ).model_dump(mode="json")

@@ -6,7 +6,7 @@ These are the JSON bodies; domain types live in :mod:`screwmetric`. Unknown fiel
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -223,3 +223,91 @@ class PlanResponse(WireModel):
     scorer: str
     model: str
     timing_ms: dict[str, float]
+
+
+# --- Trials and evaluations (the FGE worker, DESIGN.md section 6) ---------------------------------
+
+TrialId = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")]
+
+
+class CloudIn(WireModel):
+    """A cloud packed as little-endian float32 x, y, z triples, base64-encoded (12 bytes a point)."""
+
+    encoding: Literal["float32-le-base64"] = "float32-le-base64"
+    count: int = Field(ge=0, description="Number of points (the decoded length is 12 * count bytes).")
+    data: str = Field(description="base64 of the packed float32 triples, metres, in the trial's frame.")
+
+
+class TrialIn(WireModel):
+    """One trial for the FGE worker: a cloud, its task screw and what the harness saw (docs/fge.md).
+
+    Written by the harness (through ``screwgrasp_client.trials``) or by hand, one JSON file per trial.
+    """
+
+    format: Literal["screwgrasp.trial"] = "screwgrasp.trial"
+    version: Literal[1] = 1
+    trial_id: TrialId
+    object: str = Field("unknown", description="Object name (the report groups by it).")
+    task: str = Field("unknown", description="Task name, e.g. pivot, pour, screw, random.")
+    seed: int = Field(0, description="Seed of the trial (the random baseline's draws use it).")
+    source: Literal["simulated", "real"] = Field(
+        "simulated", description="Sets the default k and m: 10 and 100 simulated, 5 and 50 real."
+    )
+    cloud: CloudIn
+    plan: PlanParams = Field(description="The plan request's parameters: frame, screw, up, environment contacts.")
+    response: dict[str, Any] | None = Field(None, description="The service's plan response, when the trial has one.")
+    meta: dict[str, Any] = Field(default_factory=dict, description="Anything else (the harness's outcome).")
+
+
+class EvaluationRequest(WireModel):
+    """``POST /v1/evaluations``: a trial and the FGE's k and m (the trial's source sets the defaults)."""
+
+    trial: TrialIn
+    k: int | None = Field(None, ge=1, le=1000, description="Network cells compared.")
+    m: int | None = Field(None, ge=2, le=10000, description="SOCP cells compared (m > k).")
+
+
+class BaselineOut(WireModel):
+    """FGE and FGE@1 of a baseline ranking."""
+
+    fge: float | None
+    fge_at_1: float | None
+
+
+class FgeOut(WireModel):
+    """FGE of one trial (``screwgrasp fge eval --json``)."""
+
+    fge: float | None
+    fge_at_1: float | None
+    k: int
+    m: int
+    occupied_cells: int
+    infeasible_cells: int
+    eta_best_network: float | None
+    eta_best_socp: float | None
+    baselines: dict[str, BaselineOut]
+
+
+class ErrorOut(WireModel):
+    """The ``error`` of DESIGN.md section 9."""
+
+    code: str
+    message: str
+    field: str | None = None
+
+
+class EvaluationOut(WireModel):
+    """``GET /v1/evaluations/{id}``: where an evaluation stands, and its FGE once done."""
+
+    id: str
+    status: Literal["queued", "running", "done", "failed"]
+    trial_id: str
+    object: str
+    task: str
+    k: int
+    m: int
+    backend: str = Field(description="'dask tcp://…' or 'in-process'.")
+    submitted_at: float = Field(description="Unix time, seconds.")
+    finished_at: float | None = None
+    result: FgeOut | None = None
+    error: ErrorOut | None = None

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
@@ -20,7 +22,10 @@ class ServiceSettings(BaseSettings):
         request_timeout_s: A plan or metric request taking longer answers 504.
         cors_origins: Origins allowed by CORS; empty (the default) turns CORS off.
         torch_threads: torch intra-op threads (1 keeps concurrent requests from oversubscribing).
-        dask_scheduler: Dask scheduler address for offline FGE jobs (issue #6).
+        dask_scheduler: Dask scheduler address (``tcp://host:8786``) that runs ``/v1/evaluations``;
+            unset, they run in a thread pool of the service process.
+        evaluations_db: SQLite file that keeps every evaluation across restarts.
+        evaluation_threads: In-process evaluation threads (without a scheduler).
         log_level: Python logging level of the JSON logs.
     """
 
@@ -37,4 +42,6 @@ class ServiceSettings(BaseSettings):
     cors_origins: list[str] = Field(default_factory=list)
     torch_threads: int = Field(1, ge=1)
     dask_scheduler: str | None = None
+    evaluations_db: Path = Path("screwgrasp-evaluations.sqlite3")
+    evaluation_threads: int = Field(1, ge=1, le=16)
     log_level: str = "INFO"

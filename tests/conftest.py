@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import socket
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -74,7 +75,10 @@ class Running(NamedTuple):
 def running_server(settings: ServiceSettings, state: ServiceState | None) -> Iterator[Running]:
     """uvicorn (HTTP) and the gRPC server on free loopback ports, in a background thread."""
     port, grpc_port = free_port(), free_port()
-    app = create_app(settings.model_copy(update={"port": port, "grpc_port": grpc_port}), state=state)
+    update: dict[str, object] = {"port": port, "grpc_port": grpc_port}
+    if not settings.evaluations_db.is_absolute():  # keep test databases out of the checkout
+        update["evaluations_db"] = Path(tempfile.mkdtemp(prefix="screwgrasp-test-")) / settings.evaluations_db
+    app = create_app(settings.model_copy(update=update), state=state)
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", access_log=False))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()

@@ -8,9 +8,10 @@ from screwgrasp.cli.bench import bench_app
 from screwgrasp.cli.cloud import cloud_app
 from screwgrasp.cli.datagen import datagen
 from screwgrasp.cli.demo import demo
+from screwgrasp.cli.fge import fge_app
 from screwgrasp.cli.metric import metric
 from screwgrasp.cli.model import model_app, train
-from screwgrasp.cli.plan import fge_app, plan
+from screwgrasp.cli.plan import plan
 from screwgrasp.cli.serve import serve
 
 app = typer.Typer(

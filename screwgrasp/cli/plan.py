@@ -1,4 +1,4 @@
-"""``screwgrasp plan`` and ``screwgrasp fge eval``: the planner on a cloud file."""
+"""``screwgrasp plan``: the planner on a cloud file."""
 
 from __future__ import annotations
 
@@ -11,8 +11,6 @@ from screwgrasp.cli.output import print_json, reported_errors
 
 if TYPE_CHECKING:
     from service.schemas import PlanParams
-
-fge_app = typer.Typer(help="FGE: how close the network's grasps come to the SOCP optimum.", no_args_is_help=True)
 
 Vec3Opt = tuple[float, float, float]
 CloudArg = Annotated[Path, typer.Argument(help="Cloud file (.ply, .pcd, .xyz, .npy), metres, request frame.")]
@@ -118,45 +116,3 @@ def plan(
     typer.echo("timing (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in body.timing_ms.items()))
     if rerun is not None:
         typer.echo(f"rerun recording: {rerun}")
-
-
-@fge_app.command("eval")
-def fge_eval(
-    cloud: CloudArg,
-    screw_axis: AxisOpt,
-    screw_point: PointOpt,
-    up: UpOpt = (0.0, 0.0, 1.0),
-    env_contact: EnvOpt = None,
-    k: Annotated[int, typer.Option("--k", help="Network cells (10 simulated, 5 real clouds).")] = 10,
-    m: Annotated[int, typer.Option("--m", help="SOCP cells (100 simulated, 50 real clouds).")] = 100,
-    grid_pitch: Annotated[float, typer.Option("--grid-pitch", help="Grid spacing, metres.")] = 0.01,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the random baseline.")] = 0,
-    model: Annotated[str, typer.Option("--model", help="Shipped network to evaluate.")] = "v2",
-    as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
-) -> None:
-    """FGE and FGE@1 of one trial, with the random and centre baselines (DESIGN.md section 6)."""
-    from screwmetric.geometry import load_cloud
-    from service.convert import plan_params_to_domain
-    from service.planner.fge import fge_trial
-    from service.planner.pipeline import network_scorer
-
-    with reported_errors(as_json):
-        params = _params(screw_axis, screw_point, up, env_contact, grid_pitch=grid_pitch)
-        screw, options = plan_params_to_domain(params)
-        points = load_cloud(cloud).points
-        result = fge_trial(points, screw, options, k=k, m=m, seed=seed, network=network_scorer(model))
-    payload = result.to_dict()
-    if as_json:
-        print_json(payload)
-        return
-
-    def fmt(v: float | None) -> str:
-        return "-" if v is None else f"{v:.4f}"
-
-    typer.echo(f"occupied cells {result.occupied_cells} ({result.infeasible_cells} infeasible), k = {k}, m = {m}")
-    typer.echo(f"network: FGE {fmt(result.fge)}, FGE@1 {fmt(result.fge_at_1)}")
-    for name, b in result.baselines.items():
-        typer.echo(f"{name:>7}: FGE {fmt(b.fge)}, FGE@1 {fmt(b.fge_at_1)}")
-    typer.echo(
-        f"eta of the network's best {fmt(result.eta_best_network)} N m, SOCP best {fmt(result.eta_best_socp)} N m"
-    )

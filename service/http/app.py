@@ -28,6 +28,8 @@ from service.http.responses import error_response, json_response
 from service.http.routes import OPENAPI_COMPONENTS, router
 from service.settings import ServiceSettings
 from service.state import ServiceState
+from service.worker.queue import EvaluationQueue
+from service.worker.store import EvaluationStore
 
 log = logging.getLogger("screwgrasp.http")
 
@@ -80,17 +82,29 @@ class ObserveMiddleware:
             )
 
 
-def create_app(settings: ServiceSettings | None = None, state: ServiceState | None = None) -> FastAPI:
+def create_app(
+    settings: ServiceSettings | None = None,
+    state: ServiceState | None = None,
+    evaluations: EvaluationQueue | None = None,
+) -> FastAPI:
     """Assemble the HTTP application.
 
     Args:
         settings: Configuration (read from ``SCREWGRASP_*`` when ``None``).
         state: Preloaded planner state (tests inject one); when ``None`` the network is loaded and
             warmed up in the background at start-up, and ``/readyz`` answers 503 until it is done.
+        evaluations: The evaluation queue; by default one on ``settings.evaluations_db`` that runs
+            on ``settings.dask_scheduler`` (or in-process). The app starts and closes it.
     """
     cfg = settings or ServiceSettings()
     configure_json_logging(cfg.log_level)
     service_state = state or ServiceState()
+    queue = evaluations or EvaluationQueue(
+        EvaluationStore(cfg.evaluations_db),
+        model=cfg.model,
+        scheduler=cfg.dask_scheduler,
+        threads=cfg.evaluation_threads,
+    )
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -101,6 +115,7 @@ def create_app(settings: ServiceSettings | None = None, state: ServiceState | No
             grpc_server = build_grpc_server(service_state, cfg, cfg.grpc_port)
             grpc_server.start()
             service_state.on_ready.append(lambda: mark_serving(grpc_server))
+        queue.start()
         if not service_state.ready:
             threading.Thread(
                 target=service_state.load, args=(cfg.model, cfg.torch_threads), name="model-loader", daemon=True
@@ -108,6 +123,7 @@ def create_app(settings: ServiceSettings | None = None, state: ServiceState | No
         try:
             yield
         finally:
+            queue.close()
             if grpc_server is not None:
                 grpc_server.stop(grace=1.0).wait()
 
@@ -120,6 +136,7 @@ def create_app(settings: ServiceSettings | None = None, state: ServiceState | No
     app.state.settings = cfg
     app.state.service = service_state
     app.state.metrics = ServiceMetrics()
+    app.state.evaluations = queue
     if cfg.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=cfg.cors_origins, allow_methods=["*"], allow_headers=["*"])
 

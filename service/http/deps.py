@@ -1,4 +1,4 @@
-"""FastAPI dependencies: settings, planner state, the bearer token. Tests override them."""
+"""FastAPI dependencies: settings, planner state, evaluation queue, the bearer token. Tests override them."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from screwmetric.errors import NotReadyError, UnauthorizedError
 from service.http.metrics import ServiceMetrics
 from service.settings import ServiceSettings
 from service.state import ServiceState
+from service.worker.queue import EvaluationQueue
 
 
 def get_settings(request: Request) -> ServiceSettings:
@@ -30,6 +31,12 @@ def get_metrics(request: Request) -> ServiceMetrics:
     """The app's metrics registry."""
     metrics: ServiceMetrics = request.app.state.metrics
     return metrics
+
+
+def get_evaluations(request: Request) -> EvaluationQueue:
+    """The app's evaluation queue."""
+    queue: EvaluationQueue = request.app.state.evaluations
+    return queue
 
 
 def require_token(request: Request) -> None:

@@ -11,23 +11,32 @@ from fastapi import APIRouter, Depends, Request
 from starlette.concurrency import run_in_threadpool
 from starlette.responses import Response
 
-from screwmetric.errors import RequestTimeoutError, UnsupportedMediaTypeError
+from screwmetric.errors import PayloadTooLargeError, RequestTimeoutError, UnsupportedMediaTypeError
 from screwmetric.socp import solve_fast, solve_reference
 from service.convert import (
     error_from_validation,
+    evaluation_to_body,
     metric_request_to_domain,
     metric_result_to_wire,
     plan_params_to_domain,
     plan_result_to_body,
 )
 from service.http.bodies import PLAN_MEDIA_TYPES, media_type, parse_plan, read_body
-from service.http.deps import get_metrics, get_settings, get_state, require_token
+from service.http.deps import get_evaluations, get_metrics, get_settings, get_state, require_token
 from service.http.metrics import ServiceMetrics
 from service.http.responses import json_response
 from service.planner.pipeline import plan
-from service.schemas import MetricRequest, MetricResponse, PlanRequest, PlanResponse
+from service.schemas import (
+    EvaluationOut,
+    EvaluationRequest,
+    MetricRequest,
+    MetricResponse,
+    PlanRequest,
+    PlanResponse,
+)
 from service.settings import ServiceSettings
 from service.state import ServiceState
+from service.worker.queue import EvaluationQueue
 
 router = APIRouter()
 T = TypeVar("T")
@@ -127,6 +136,51 @@ async def metric_route(request: Request, settings: ServiceSettings = Depends(get
     solve = solve_reference if parsed.solver == "reference" else solve_fast
     result = await _run(settings, solve, instance, params)
     return _json(metric_result_to_wire(result).model_dump(mode="json"))
+
+
+@router.post(
+    "/v1/evaluations",
+    status_code=202,
+    response_model=EvaluationOut,
+    responses=_ERRORS,
+    summary="Queue a trial for the FGE worker; the answer's id is polled with GET",
+    dependencies=[Depends(require_token)],
+    openapi_extra={
+        "requestBody": {"required": True, "content": {"application/json": {"schema": _schema(EvaluationRequest)}}}
+    },
+)
+async def create_evaluation_route(
+    request: Request,
+    settings: ServiceSettings = Depends(get_settings),
+    queue: EvaluationQueue = Depends(get_evaluations),
+) -> Response:
+    """``POST /v1/evaluations``: a JSON :class:`~service.schemas.EvaluationRequest`; 202 and the queued evaluation."""
+    if media_type(request) != "application/json":
+        raise UnsupportedMediaTypeError("POST /v1/evaluations takes application/json", field="body")
+    body = await read_body(request, settings.max_body_bytes)
+    try:
+        parsed = EvaluationRequest.model_validate_json(body)
+    except pydantic.ValidationError as exc:
+        raise error_from_validation(exc) from exc
+    if parsed.trial.cloud.count > settings.max_points:
+        raise PayloadTooLargeError(
+            f"the trial has {parsed.trial.cloud.count} points; the limit is {settings.max_points}", field="trial.cloud"
+        )
+    evaluation = await run_in_threadpool(queue.submit, parsed)
+    return json_response(evaluation_to_body(evaluation), 202)
+
+
+@router.get(
+    "/v1/evaluations/{evaluation_id}",
+    response_model=EvaluationOut,
+    responses={404: _ERROR, 401: _ERROR},
+    summary="Status of an evaluation, and its FGE once done",
+    dependencies=[Depends(require_token)],
+)
+async def get_evaluation_route(evaluation_id: str, queue: EvaluationQueue = Depends(get_evaluations)) -> Response:
+    """``GET /v1/evaluations/{id}``: ``queued``, ``running``, ``done`` (with the FGE) or ``failed`` (with the error)."""
+    evaluation = await run_in_threadpool(queue.store.get, evaluation_id)
+    return _json(evaluation_to_body(evaluation))
 
 
 @router.get("/v1/model", summary="The loaded network's model card", dependencies=[Depends(require_token)])
