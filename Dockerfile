@@ -29,13 +29,16 @@ COPY models ./models
 COPY service ./service
 COPY sim_harness ./sim_harness
 COPY screwgrasp ./screwgrasp
+COPY client ./client
 RUN pip install -c constraints.txt grpcio-tools \
     && scripts/gen_proto.sh python service/grpc/gen \
     && pip install -c constraints.txt . \
+    && pip install -c constraints.txt ./client \
     && useradd --create-home --uid 10001 --shell /usr/sbin/nologin screwgrasp \
     && mkdir -p /data && chown screwgrasp:screwgrasp /data
 
 USER screwgrasp
+ENV SCREWGRASP_EVALUATIONS_DB=/data/evaluations.sqlite3
 EXPOSE 8000 50051
 HEALTHCHECK --interval=15s --timeout=3s --start-period=30s --retries=3 \
     CMD python -c "import urllib.request,sys; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status == 200 else 1)"

@@ -13,7 +13,10 @@ services:
     command: ["serve", "--host", "0.0.0.0", "--port", "8000", "--grpc-port", "50051"]
     environment:
       SCREWGRASP_DASK_SCHEDULER: tcp://dask-scheduler:8786
+      SCREWGRASP_EVALUATIONS_DB: /data/evaluations.sqlite3
       SCREWGRASP_API_TOKEN: ${SCREWGRASP_API_TOKEN:-}
+    volumes:
+      - service-data:/data
     ports:
       - "8000:8000"
       - "50051:50051"
@@ -66,4 +69,5 @@ services:
     profiles: ["study"]
 
 volumes:
+  service-data:
   study-data:

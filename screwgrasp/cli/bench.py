@@ -78,3 +78,30 @@ def bench_plan(
         f"p50 {result.p50_ms:.2f} ms, p99 {result.p99_ms:.2f} ms"
     )
     typer.echo("stages (median ms): " + ", ".join(f"{k} {v:.2f}" for k, v in result.stages_ms.items()))
+
+
+@bench_app.command("fge")
+def bench_fge(
+    trials: Annotated[int, typer.Option("--trials", min=2, help="Synthetic trials per run.")] = 100,
+    points: Annotated[int, typer.Option("--points", min=100, help="Points per cloud.")] = 3000,
+    workers: Annotated[list[int] | None, typer.Option("--workers", min=1, help="Worker counts (repeatable).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
+) -> None:
+    """FGE worker throughput (trials/min): serial, then LocalClusters of 1 and 2 workers on the same trials."""
+    from screwgrasp.benchmarks.fge import run_fge_benchmark
+
+    result = run_fge_benchmark(trials=trials, points=points, workers=tuple(workers or (1, 2)))
+    if as_json:
+        print_json(result.to_dict())
+        return
+    typer.echo(
+        f"{result.trials} trials of {result.points} points; serial {result.serial_trials_per_min:.0f} trials/min "
+        f"(median {result.serial_median_s * 1e3:.0f} ms a trial)"
+    )
+    for run in result.runs:
+        typer.echo(
+            f"{run.workers} worker(s): {run.trials_per_min:.0f} trials/min "
+            f"(start-up {run.startup_s:.1f} s, wall {run.wall_s:.1f} s)"
+        )
+    if result.speedup is not None:
+        typer.echo(f"speed-up over 1 worker: {result.speedup:.2f}x")

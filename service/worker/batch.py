@@ -12,6 +12,7 @@ worker; an exception inside a task is retried up to ``retries`` times).
 from __future__ import annotations
 
 import json
+import logging
 import os
 import statistics
 import time
@@ -23,7 +24,7 @@ from typing import Any
 import orjson
 
 from screwmetric.errors import InvalidInputError, ScrewGraspError
-from service.worker.tasks import evaluate_trial
+from service.worker.tasks import evaluate_trial, warm_worker
 from service.worker.trial import list_trials, parse_trial
 
 MANIFEST_VERSION = 1
@@ -41,7 +42,8 @@ class BatchSummary:
         failed: Trials whose result is an error (bad trial), over the whole output.
         no_fge: Trials whose pairs are all infeasible (no FGE), over the whole output.
         wall_s: Wall time of this run, seconds.
-        startup_s: Of which starting the cluster (or connecting to the scheduler), seconds.
+        startup_s: Of which starting the cluster (or connecting to the scheduler) and loading the
+            network on every worker, seconds.
         trials_per_min: Trials evaluated per minute once the cluster was up.
         workers: Dask workers used (0 when nothing was left to do).
         fge_median: Median FGE over the output's trials that have one.
@@ -148,7 +150,7 @@ def dask_client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
     if scheduler:
         return Client(scheduler, timeout=30), None
     cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL
     )
     return Client(cluster), cluster
 
@@ -232,6 +234,7 @@ def run_batch(
                 if cluster is not None:
                     client.wait_for_workers(n_workers, timeout=60)
                 n_workers = len(client.scheduler_info().get("workers", {})) or n_workers
+                client.run(warm_worker, model)
                 startup = time.perf_counter() - start
                 futures = [
                     client.submit(evaluate_trial, doc, k, m, model, key=f"fge-{model}-{k}-{m}-{tid}", retries=retries)

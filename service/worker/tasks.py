@@ -73,3 +73,9 @@ def evaluate_trial(text: str | bytes, k: int | None = None, m: int | None = None
         finished_at=time.time(),
     )
     return row
+
+
+def warm_worker(model: str = "v2") -> str:
+    """Load (and checksum) the network on this worker before its first trial; returns the worker's name."""
+    network_scorer(model)
+    return f"{socket.gethostname()}:{os.getpid()}"
