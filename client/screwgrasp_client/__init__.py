@@ -11,12 +11,13 @@ from screwgrasp_client.errors import (
     TransportError,
 )
 from screwgrasp_client.http import AsyncGraspClient, GraspClient
-from screwgrasp_client.types import MetricResult, PlanResult, Pose
+from screwgrasp_client.types import Evaluation, MetricResult, PlanResult, Pose
 
 __all__ = [
     "AsyncGraspClient",
     "AuthenticationError",
     "BadRequestError",
+    "Evaluation",
     "GraspClient",
     "GraspServiceError",
     "GrpcGraspClient",

@@ -18,7 +18,7 @@ import pydantic_core
 from numpy.typing import ArrayLike
 
 from screwgrasp_client.errors import GraspServiceError, ServiceUnavailableError, TransportError, error_for_status
-from screwgrasp_client.types import MetricResult, PlanResult
+from screwgrasp_client.types import Evaluation, MetricResult, PlanResult
 
 Vec = Sequence[float] | ArrayLike
 EnvContacts = Iterable[tuple[Vec, Vec]]
@@ -209,6 +209,30 @@ class GraspClient(_Base):
         """The service's model card."""
         return self._request("GET", "/v1/model")
 
+    def submit_evaluation(self, trial: dict[str, Any], *, k: int | None = None, m: int | None = None) -> Evaluation:
+        """Queue a trial document (:func:`screwgrasp_client.trials.make_trial`) for the FGE worker."""
+        body = {"trial": trial, **({"k": k} if k is not None else {}), **({"m": m} if m is not None else {})}
+        return Evaluation.from_json(self._request("POST", "/v1/evaluations", json=body))
+
+    def evaluation(self, evaluation_id: str) -> Evaluation:
+        """Where an evaluation stands, and its FGE once done."""
+        return Evaluation.from_json(self._request("GET", f"/v1/evaluations/{evaluation_id}"))
+
+    def wait_evaluation(self, evaluation_id: str, *, timeout: float = 300.0, poll: float = 0.2) -> Evaluation:
+        """Poll an evaluation until it is ``done`` or ``failed``.
+
+        Raises:
+            GraspServiceError: still unfinished after ``timeout`` seconds (code ``timeout``).
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            evaluation = self.evaluation(evaluation_id)
+            if evaluation.finished:
+                return evaluation
+            if time.monotonic() > deadline:
+                raise GraspServiceError(f"evaluation {evaluation_id} unfinished after {timeout} s", code="timeout")
+            time.sleep(poll)
+
     def ready(self) -> bool:
         """Whether the service has loaded its network (``/readyz``)."""
         try:
@@ -273,6 +297,17 @@ class AsyncGraspClient(_Base):
         """As :meth:`GraspClient.metric`."""
         body = _metric_body(c1, n1, c2, n2, l, env, params)
         return MetricResult.from_json(await self._request("POST", "/v1/metric", json=body))
+
+    async def submit_evaluation(
+        self, trial: dict[str, Any], *, k: int | None = None, m: int | None = None
+    ) -> Evaluation:
+        """Queue a trial document for the FGE worker."""
+        body = {"trial": trial, **({"k": k} if k is not None else {}), **({"m": m} if m is not None else {})}
+        return Evaluation.from_json(await self._request("POST", "/v1/evaluations", json=body))
+
+    async def evaluation(self, evaluation_id: str) -> Evaluation:
+        """Where an evaluation stands, and its FGE once done."""
+        return Evaluation.from_json(await self._request("GET", f"/v1/evaluations/{evaluation_id}"))
 
     async def model(self) -> dict[str, Any]:
         """The service's model card."""
