@@ -417,3 +417,27 @@ def capture_object_cloud(
     if voxel is not None:
         points = voxel_downsample(points, voxel)
     return PartialCloud(points, tuple(views), body, tuple(len(c) for c in chunks), voxel)
+
+
+def remove_outliers(points: ArrayLike, radius: float = 0.01, min_neighbors: int = 3) -> Points:
+    """Drop isolated points: those with fewer than ``min_neighbors`` others within ``radius`` metres.
+
+    Segmentation edges leave a stray pixel now and then (a mask pixel whose depth is the table's);
+    one such point far from the object is enough to inflate the bounding box the planner and the
+    tasks are built on.
+
+    Args:
+        points: Shape (N, 3), metres.
+        radius: Neighbourhood radius, metres.
+        min_neighbors: Neighbours a point needs to stay.
+
+    Returns:
+        The kept points, shape (M, 3).
+    """
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(pts) == 0:
+        return pts
+    counts = cKDTree(pts).query_ball_point(pts, r=radius, return_length=True)
+    return pts[np.asarray(counts) > min_neighbors]

@@ -64,7 +64,7 @@ class Task:
 
     def lifted_point(self) -> Array:
         """The screw's point after the lift, metres."""
-        return self.point + np.array([0.0, 0.0, self.lift])
+        return np.asarray(self.point + np.array([0.0, 0.0, self.lift]), dtype=np.float64)
 
 
 def object_box(points: ArrayLike, table_z: float = 0.0) -> OrientedBox:
@@ -86,7 +86,12 @@ def object_box(points: ArrayLike, table_z: float = 0.0) -> OrientedBox:
 
 
 def make_task(
-    name: str, points: ArrayLike, *, table_z: float = 0.0, rng: np.random.Generator | None = None, side: int = 1
+    name: str,
+    points: ArrayLike,
+    *,
+    table_z: float = 0.0,
+    rng: np.random.Generator | None = None,
+    side: int | None = None,
 ) -> Task:
     """Build task ``name`` for an object's cloud.
 
@@ -95,7 +100,8 @@ def make_task(
         points: The object's cloud in the base frame, shape (N, 3), metres.
         table_z: Height of the table top, metres.
         rng: Generator for ``random`` (required there).
-        side: Which end of the long axis the pivot edge is at (+1 or -1).
+        side: Which end of the long axis the pivot edge is at (+1 or -1); by default the end
+            nearer the robot's base (the origin), where the arm can follow the turn.
 
     Raises:
         InvalidInputError: an unknown task, or ``random`` without a generator.
@@ -104,6 +110,8 @@ def make_task(
     long_axis, narrow_axis, up = box.rotation.T
     half = box.extents / 2
     if name == "pivot":
+        if side is None:
+            side = -1 if float(long_axis[:2] @ box.center[:2]) > 0 else 1
         mid = box.center + side * long_axis * half[0] - up * half[2]
         direction = narrow_axis if np.cross(narrow_axis, box.center - mid)[2] > 0 else -narrow_axis
         ends = np.stack([mid - narrow_axis * half[1], mid + narrow_axis * half[1]])

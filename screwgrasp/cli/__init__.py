@@ -7,16 +7,16 @@ import typer
 from screwgrasp.cli.bench import bench_app
 from screwgrasp.cli.cloud import cloud_app
 from screwgrasp.cli.datagen import datagen
-from screwgrasp.cli.demo import demo
 from screwgrasp.cli.fge import fge_app
 from screwgrasp.cli.metric import metric
 from screwgrasp.cli.model import model_app, train
 from screwgrasp.cli.plan import plan
 from screwgrasp.cli.serve import serve
+from screwgrasp.cli.sim import demo, sim_app
 
 app = typer.Typer(
     name="screwgrasp",
-    help="Task-oriented grasp planning: the SOCP grasp metric, and (as they land) the planner, service and study.",
+    help="Task-oriented grasp planning: SOCP metric, planner, service, FGE worker, simulated study.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
@@ -26,6 +26,7 @@ app.command("plan")(plan)
 app.command("metric")(metric)
 app.add_typer(fge_app, name="fge")
 app.command("demo")(demo)
+app.add_typer(sim_app, name="sim")
 app.command("datagen")(datagen)
 app.command("train")(train)
 app.add_typer(model_app, name="model")

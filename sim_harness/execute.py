@@ -1,0 +1,239 @@
+"""Executing a grasp and its task in the simulation, and measuring whether it worked.
+
+The sequence a robot controller runs with a planned pose: open the hand to the pose's width plus
+clearance, a joint-space move to the pre-grasp (checked against the table and the object), a
+straight approach to the grasp (checked against the table), close with a force limit, the task's
+lift, then the task as a screw motion: the TCP follows ``T(t) = exp([S] angle t) T_grasp`` about
+the (lifted) task screw, by IK waypoints every 3 degrees. Success (DESIGN.md section 10's robot
+trials, stated here as numbers):
+
+* the object turned about the task axis by at least :data:`SUCCESS_FRACTION` of the commanded angle;
+* it was not dropped (both fingers still touch it at the end);
+* it slipped in the hand less than :data:`SLIP_POSITION_BOUND` and :data:`SLIP_ANGLE_BOUND`
+  (the change of ``T_TCP,object`` from the moment the hand closed to the end).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from screwmetric.geometry.se3 import invert
+from sim_harness.errors import UnreachablePoseError
+from sim_harness.motion import rotation_angle, screw_motion_poses
+from sim_harness.robot import PandaRobot
+from sim_harness.scene import Scene
+from sim_harness.tasks import Task, turned_angle
+
+Matrix = NDArray[np.float64]
+
+#: Fraction of the commanded turn the object must make.
+SUCCESS_FRACTION = 0.8
+#: Largest slip of the object in the hand, metres.
+SLIP_POSITION_BOUND = 0.02
+#: Largest rotational slip of the object in the hand, radians.
+SLIP_ANGLE_BOUND = math.radians(15.0)
+#: Force limit of each finger when closing, newtons (the Panda hand holds 70 N continuously).
+GRASP_FORCE = 40.0
+#: Degrees between the IK waypoints of a task motion.
+WAYPOINT_DEG = 3.0
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What happened when a grasp and its task were executed.
+
+    Attributes:
+        success: The task succeeded by the criteria of the module docstring.
+        stage: Where it ended: ``done``, ``pregrasp`` (could not reach or collided on the way),
+            ``approach`` (hit the table), ``grasp`` (the fingers did not both touch), ``lift``,
+            ``task`` (the screw motion left the arm's reach).
+        reason: One line for people.
+        commanded_deg: The task's angle, degrees.
+        turned_deg: How far the object turned about the task axis, degrees.
+        dropped: The fingers no longer both touch the object at the end.
+        slip_mm: Translation of the object in the hand, millimetres.
+        slip_deg: Rotation of the object in the hand, degrees.
+    """
+
+    success: bool
+    stage: str
+    reason: str
+    commanded_deg: float
+    turned_deg: float = 0.0
+    dropped: bool = False
+    slip_mm: float = 0.0
+    slip_deg: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form (stored in trial files' ``meta``)."""
+        return asdict(self)
+
+
+def _task_poses(start: Matrix, task: Task) -> list[Matrix]:
+    steps = max(2, math.ceil(math.degrees(task.angle) / WAYPOINT_DEG))
+    return screw_motion_poses(start, task.axis, task.lifted_point(), task.angle, steps=steps)
+
+
+def feasible(robot: PandaRobot, grasp: ArrayLike, pregrasp: ArrayLike, task: Task, max_joint_step: float = 0.5) -> bool:
+    """Whether IK reaches the hover, pre-grasp and grasp poses and then follows the whole task motion.
+
+    The check a controller makes before it moves: the same chain of poses :func:`execute_task`
+    drives through, each IK seeded with the previous answer (so the arm stays on one branch), and
+    the joint-space path to the hover pose and the pre-grasp configuration checked statically
+    against the table and the object. The robot's state is unchanged.
+    """
+    hover = robot.ik_solution(hover_pose(pregrasp, task))
+    if not hover.success:
+        return False
+    pre = robot.ik_solution(pregrasp, seed=hover.q)
+    if not pre.success:
+        return False
+    now = robot.joint_positions()
+    path = [now + (hover.q - now) * s for s in np.linspace(0.2, 1.0, 5)] + [pre.q]
+    if _path_collides(robot, path):
+        return False
+    at = robot.ik_solution(grasp, seed=pre.q)
+    if not at.success:
+        return False
+    start = np.array(grasp, dtype=np.float64)
+    start[2, 3] += task.lift
+    q = at.q
+    for pose in [start, *_task_poses(start, task)[1:]]:
+        sol = robot.ik_solution(pose, seed=q, restarts=0, try_home=False)
+        if not sol.success or float(np.abs(sol.q - q).max()) > max_joint_step:
+            return False
+        q = sol.q
+    return True
+
+
+def _path_collides(robot: PandaRobot, configurations: Sequence[NDArray[np.float64]]) -> bool:
+    """Whether any arm configuration touches the table or the object (teleports, then restores)."""
+    saved = robot.joint_positions()
+    try:
+        for q in configurations:
+            robot.set_joint_positions(q)
+            if robot.collisions(robot.default_collision_bodies(), ignore_links=robot.finger_links):
+                return True
+        return False
+    finally:
+        robot.set_joint_positions(saved)
+
+
+def first_feasible(robot: PandaRobot, candidates: Sequence[tuple[ArrayLike, ArrayLike]], task: Task) -> int | None:
+    """Index of the first ``(grasp, pregrasp)`` pair that passes :func:`feasible`, in the given order."""
+    for i, (grasp, pregrasp) in enumerate(candidates):
+        if feasible(robot, grasp, pregrasp, task):
+            return i
+    return None
+
+
+#: Height of the hover pose above the object's top, metres.
+HOVER_CLEARANCE = 0.12
+
+
+def hover_pose(pregrasp: ArrayLike, task: Task) -> Matrix:
+    """The pre-grasp raised to :data:`HOVER_CLEARANCE` above the object's top (unchanged if already higher).
+
+    The arm reaches it with a joint-space move, then goes straight down to the pre-grasp, so that
+    the arm does not sweep through the object on its way to a side grasp.
+    """
+    out = np.array(pregrasp, dtype=np.float64)
+    if task.box is not None:
+        top = float(task.box.center[2] + task.box.extents[2] / 2)
+        out[2, 3] = max(out[2, 3], top + HOVER_CLEARANCE)
+    return out
+
+
+def _in_hand(robot: PandaRobot, scene: Scene) -> Matrix:
+    return invert(robot.tcp_pose()) @ scene.object_pose()
+
+
+def execute_task(
+    scene: Scene, robot: PandaRobot, grasp: ArrayLike, pregrasp: ArrayLike, width: float, task: Task
+) -> Outcome:
+    """Grasp at ``grasp`` (4, 4 TCP pose, base frame) from ``pregrasp`` and run ``task``.
+
+    The arm goes to :func:`hover_pose` (joint space), straight to the pre-grasp, straight to the
+    grasp, closes, lifts and turns.
+
+    Args:
+        scene: The scene with the object spawned and settled.
+        robot: Its Panda (anywhere; it moves from where it is).
+        grasp: TCP pose of the grasp.
+        pregrasp: TCP pose before the approach.
+        width: Opening before closing, metres.
+        task: The task: its screw, angle and lift.
+
+    Returns:
+        The outcome; the scene is left as the motion ends (restore a saved state to try again).
+    """
+    body = scene.require_object()
+    commanded = math.degrees(task.angle)
+    R_start = scene.object_pose()[:3, :3]
+    robot.open_gripper(min(0.08, width + 0.01))
+    hover = hover_pose(pregrasp, task)
+    bodies = robot.default_collision_bodies()
+    try:
+        motion = robot.move_to_pose(hover, collision_bodies=bodies, stop_on_collision=True)
+        if not motion.collided and motion.reached and not np.allclose(hover, pregrasp):
+            motion = robot.move_linear(pregrasp, collision_bodies=bodies, stop_on_collision=True)
+    except UnreachablePoseError as exc:
+        return Outcome(False, "pregrasp", exc.message, commanded)
+    if motion.collided or not motion.reached:
+        hit = ", ".join(f"link {c.robot_link} with body {c.body}" for c in motion.contacts) or "none"
+        return Outcome(False, "pregrasp", f"the way to the pre-grasp collided ({hit}) or did not arrive", commanded)
+    try:
+        approach = robot.move_linear(grasp, collision_bodies=(scene.table_id,), stop_on_collision=True)
+    except UnreachablePoseError as exc:
+        return Outcome(False, "approach", exc.message, commanded)
+    if approach.collided:
+        return Outcome(False, "approach", "the hand hit the table on the approach", commanded)
+    closed = robot.close_gripper(GRASP_FORCE)
+    if not closed.contact:
+        return Outcome(
+            False, "grasp", f"the fingers closed to {closed.width * 1000:.1f} mm without both touching", commanded
+        )
+    held = _in_hand(robot, scene)
+    try:
+        if task.lift > 0:
+            lifted = robot.tcp_pose()
+            lifted[2, 3] += task.lift
+            robot.move_linear(lifted, max_velocity=0.3)
+        robot.follow_poses(_task_poses(robot.tcp_pose(), task)[1:], max_velocity=0.4)
+    except UnreachablePoseError as exc:
+        return _measured(scene, robot, task, held, R_start, "task", exc.message, body)
+    robot.hold(60)
+    return _measured(scene, robot, task, held, R_start, "done", "", body)
+
+
+def _measured(
+    scene: Scene, robot: PandaRobot, task: Task, held: Matrix, R_start: Matrix, stage: str, reason: str, body: int
+) -> Outcome:
+    commanded = math.degrees(task.angle)
+    turned = math.degrees(turned_angle(R_start, scene.object_pose()[:3, :3], task.axis))
+    left, right = robot.finger_contacts(body)
+    dropped = not (left and right)
+    now = _in_hand(robot, scene)
+    slip_mm = float(np.linalg.norm(now[:3, 3] - held[:3, 3])) * 1000.0
+    slip_deg = math.degrees(rotation_angle(held[:3, :3], now[:3, :3]))
+    ok = (
+        stage == "done"
+        and turned >= SUCCESS_FRACTION * commanded
+        and not dropped
+        and slip_mm < SLIP_POSITION_BOUND * 1000.0
+        and slip_deg < math.degrees(SLIP_ANGLE_BOUND)
+    )
+    if not reason:
+        if dropped:
+            reason = "dropped"
+        elif turned < SUCCESS_FRACTION * commanded:
+            reason = f"turned {turned:.1f} of {commanded:.0f} degrees"
+        elif not ok:
+            reason = f"slipped {slip_mm:.1f} mm / {slip_deg:.1f} degrees in the hand"
+    return Outcome(ok, stage, reason, commanded, turned, dropped, slip_mm, slip_deg)
