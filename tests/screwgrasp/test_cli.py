@@ -132,16 +132,22 @@ def test_cloud_convert(tmp_path, real_clouds_dir):
     assert out.is_file()
 
 
-def test_demo_says_plainly_it_is_not_built():
-    result = runner.invoke(app, ["demo"])
-    assert result.exit_code == 1
-    assert "not built yet" in result.stderr
-    assert result.stdout == ""
-
-
 @pytest.mark.parametrize(
     "command",
-    [[], ["metric"], ["demo"], ["bench"], ["bench", "socp"], ["cloud"], ["cloud", "info"], ["cloud", "convert"]],
+    [
+        [],
+        ["metric"],
+        ["demo"],
+        ["bench"],
+        ["bench", "socp"],
+        ["bench", "fge"],
+        ["cloud"],
+        ["cloud", "info"],
+        ["cloud", "convert"],
+        ["fge", "run"],
+        ["fge", "report"],
+        ["sim", "run"],
+    ],
 )
 def test_every_command_has_help(command):
     result = runner.invoke(app, [*command, "--help"])

@@ -1,0 +1,83 @@
+"""The harness as a client of the real service over loopback: a known pivot, a small study, the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from screwgrasp.cli import app
+from screwgrasp_client import GraspClient
+from service.worker.trial import list_trials, read_trial
+from sim_harness.camera import capture_object_cloud, remove_outliers
+from sim_harness.execute import execute_task, first_feasible
+from sim_harness.objects import get_object
+from sim_harness.robot import PandaRobot
+from sim_harness.scene import Scene
+from sim_harness.study import Study, StudyConfig, eligible, study_objects
+from sim_harness.tasks import make_task
+
+
+def test_a_known_box_pivot_succeeds_end_to_end(base_url):
+    with Scene() as scene, GraspClient(base_url) as client:
+        robot = PandaRobot(scene)
+        robot.reset_home()
+        scene.spawn(get_object("cracker_box"), (0.55, 0.0), 0.3)
+        cloud = capture_object_cloud(scene, robot, n_views=3, voxel=0.003, teleport=True)
+        task = make_task("pivot", remove_outliers(cloud.points))
+        plan = client.plan(cloud.points, screw_axis=task.axis, screw_point=task.point, env_contacts=task.env_contacts)
+        chosen = first_feasible(robot, [(p.matrix, p.pregrasp_matrix) for p in plan.poses], task)
+        assert chosen is not None
+        pose = plan.poses[chosen]
+        outcome = execute_task(scene, robot, pose.matrix, pose.pregrasp_matrix, pose.width, task)
+    assert outcome.success, outcome
+    assert outcome.turned_deg >= 0.8 * 30 and not outcome.dropped and outcome.slip_mm < 20
+
+
+def test_outliers_are_removed():
+    rng = np.random.default_rng(0)
+    dense = rng.uniform(0, 0.05, (2000, 3))
+    cloud = np.vstack([dense, [[0.3, 0.3, 0.0]]])
+    kept = remove_outliers(cloud)
+    assert len(kept) == len(dense) and kept.max() <= 0.05
+
+
+def test_a_small_study_writes_valid_trials(base_url, tmp_path):
+    from sim_harness.recording import StudyRecording
+
+    config = StudyConfig(objects=1, screws=2, tasks=("random", "pour"), task_trials=1, seed=3)
+    recording = StudyRecording(tmp_path / "study.rrd")
+    with GraspClient(base_url) as client:
+        summary = Study(client, tmp_path / "out", config, recording=recording).run()
+    recording.close()
+    assert summary.trials == 3 and summary.executed == 1
+    assert summary.by_task["random"]["trials"] == 2 and summary.by_task["pour"]["executed"] == 1
+    files = list_trials(tmp_path / "out" / "trials")
+    assert len(files) == 3
+    trials = [read_trial(f) for f in files]  # the service reads what the harness wrote
+    executed = [t for t in trials if t.task == "pour"][0]
+    assert isinstance(executed.meta["success"], bool) and "baseline_success" in executed.meta
+    assert executed.response is not None and executed.response["poses"]
+    assert executed.plan.env_contacts == []
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["trials"] == 3
+    assert (tmp_path / "study.rrd").stat().st_size > 10_000
+
+
+def test_sim_run_cli_against_a_server(base_url, tmp_path):
+    out = tmp_path / "cli"
+    result = CliRunner().invoke(
+        app,
+        ["sim", "run", "--server", base_url, "--objects", "1", "--screws", "2", "--tasks", "random"]
+        + ["--task-trials", "0", "--views", "2", "--out", str(out), "--json"],
+    )
+    assert result.exit_code == 0, result.output
+    body = json.loads(result.stdout)
+    assert body["summary"]["trials"] == 2 and body["fge"]["evaluated"] == 2
+    assert body["report"]["overall"]["scored"] == 2
+    assert (out / "fge" / "fge_histogram.png").exists()
+
+
+@pytest.mark.parametrize("task", ["pivot", "pour", "screw"])
+def test_every_task_has_enough_objects(task):
+    assert sum(eligible(o, task) for o in study_objects()) >= 10
+    assert len(study_objects(40)) == 40 and len({o.kind for o in study_objects(6)}) == 3
