@@ -11,9 +11,11 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
-# libusb-1.0-0: open3d's import needs it; libgomp1: OpenMP runtime of open3d and torch.
+# libusb-1.0-0: open3d's import needs it; libgomp1: OpenMP runtime of open3d and torch;
+# libegl1, libegl-mesa0, libgl1-mesa-dri: Mesa's software EGL for pybullet's eglRenderer (the
+# harness's camera; without them it falls back to TinyRenderer).
 RUN apt-get update \
-    && apt-get install -y --no-install-recommends libusb-1.0-0 libgomp1 \
+    && apt-get install -y --no-install-recommends libusb-1.0-0 libgomp1 libegl1 libegl-mesa0 libgl1-mesa-dri \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /app

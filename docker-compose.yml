@@ -58,14 +58,15 @@ services:
 
   sim:
     <<: *image
-    command: ["sim", "run", "--server", "http://service:8000", "--out", "/data/study", "--objects", "40", "--screws", "10"]
+    command: ["sim", "run", "--server", "http://service:8000", "--out", "/data/study", "--objects", "40", "--screws", "10",
+              "--task-trials", "20", "--scheduler", "tcp://dask-scheduler:8786"]
     volumes:
       - study-data:/data
     depends_on:
       service:
         condition: service_healthy
       fge-worker:
-        condition: service_started
+        condition: service_healthy
     profiles: ["study"]
 
 volumes:

@@ -39,6 +39,7 @@ class StudyRecording:
         self._rec.save(str(out))
         self._rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._trial = 0
+        self._last_views: int | None = None
 
     def trial(
         self,
@@ -61,7 +62,9 @@ class StudyRecording:
             s = np.clip(np.asarray(region_scores, dtype=np.float64), 0.0, 1.0)
             colors[idx] = np.stack([255 * s, 255 * (1 - s) * 0.3 + 200 * s, 40 * np.ones_like(s)], 1).astype(np.uint8)
         rec.log("world/cloud", rr.Points3D(pts, colors=colors, radii=0.0015))
-        for i, view in enumerate(cloud.views):
+        views = cloud.views if id(cloud.views) != self._last_views else ()  # one capture, many screws
+        self._last_views = id(cloud.views)
+        for i, view in enumerate(views):
             T = view.T_base_camera
             rec.log(
                 f"world/camera/{i}",

@@ -178,6 +178,21 @@ def _md_rows(groups: list[GroupSummary]) -> list[str]:
     return lines
 
 
+def _ranking_rows(groups: list[GroupSummary]) -> list[str]:
+    lines = [
+        "| task | ranking | FGE median | FGE ≥ 0.9 | FGE@1 median | FGE@1 ≥ 0.9 |",
+        "| --- | --- | ---: | ---: | ---: | ---: |",
+    ]
+    for g in groups:
+        for ranking in RANKINGS:
+            sc = g.scores[ranking]
+            lines.append(
+                f"| {g.task} | {ranking} | {_fmt(sc['fge'].median)} | {_fmt(sc['fge'].fraction_ge_0_9)} "
+                f"| {_fmt(sc['fge_at_1'].median)} | {_fmt(sc['fge_at_1'].fraction_ge_0_9)} |"
+            )
+    return lines
+
+
 def to_markdown(report: Report) -> str:
     """The report as Markdown: overall, per task, per object and task (medians and fractions ≥ 0.9)."""
     o = report.overall
@@ -190,6 +205,7 @@ def to_markdown(report: Report) -> str:
     if report.histogram:
         lines += [f"![FGE histogram]({Path(report.histogram).name})", ""]
     lines += ["## Overall", "", *_md_rows([o]), "", "## By task", "", *_md_rows(report.tasks), ""]
+    lines += ["## The network against both baselines, by task", "", *_ranking_rows([o, *report.tasks]), ""]
     lines += ["## By object and task", "", *_md_rows(report.groups), ""]
     return "\n".join(lines)
 

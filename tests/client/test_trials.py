@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-
-from screwgrasp.benchmarks.scenes import box_scene
 from screwgrasp_client import GraspClient, GraspServiceError
 from screwgrasp_client.trials import make_trial, unpack_cloud, write_trial
+
+from screwgrasp.benchmarks.scenes import box_scene
 from service.convert import trial_to_domain
 from service.worker.trial import read_trial
 

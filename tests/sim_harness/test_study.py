@@ -4,10 +4,10 @@ import json
 
 import numpy as np
 import pytest
+from screwgrasp_client import GraspClient
 from typer.testing import CliRunner
 
 from screwgrasp.cli import app
-from screwgrasp_client import GraspClient
 from service.worker.trial import list_trials, read_trial
 from sim_harness.camera import capture_object_cloud, remove_outliers
 from sim_harness.execute import execute_task, first_feasible
@@ -55,7 +55,7 @@ def test_a_small_study_writes_valid_trials(base_url, tmp_path):
     files = list_trials(tmp_path / "out" / "trials")
     assert len(files) == 3
     trials = [read_trial(f) for f in files]  # the service reads what the harness wrote
-    executed = [t for t in trials if t.task == "pour"][0]
+    executed = next(t for t in trials if t.task == "pour")
     assert isinstance(executed.meta["success"], bool) and "baseline_success" in executed.meta
     assert executed.response is not None and executed.response["poses"]
     assert executed.plan.env_contacts == []
@@ -67,8 +67,10 @@ def test_sim_run_cli_against_a_server(base_url, tmp_path):
     out = tmp_path / "cli"
     result = CliRunner().invoke(
         app,
-        ["sim", "run", "--server", base_url, "--objects", "1", "--screws", "2", "--tasks", "random"]
-        + ["--task-trials", "0", "--views", "2", "--out", str(out), "--json"],
+        [
+            *("sim", "run", "--server", base_url, "--objects", "1", "--screws", "2", "--tasks", "random"),
+            *("--task-trials", "0", "--views", "2", "--out", str(out), "--json"),
+        ],
     )
     assert result.exit_code == 0, result.output
     body = json.loads(result.stdout)

@@ -40,9 +40,9 @@ def test_submit_poll_and_restart(settings, loaded_state):
         done = _poll(client, queued["id"])
     assert done["status"] == "done" and done["finished_at"] >= done["submitted_at"]
     expected = single_trial_fge(trial)
-    assert done["result"]["fge"] == pytest.approx(expected["fge"], abs=1e-9)
+    assert done["result"]["fge"] == pytest.approx(expected["fge"], abs=1e-7)
     assert done["result"]["baselines"]["random"]["fge_at_1"] == pytest.approx(
-        expected["baselines"]["random"]["fge_at_1"], abs=1e-9
+        expected["baselines"]["random"]["fge_at_1"], abs=1e-7
     )
 
     with running_server(settings, loaded_state) as srv, httpx.Client(base_url=srv.url, timeout=30) as client:

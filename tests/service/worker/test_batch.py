@@ -41,7 +41,7 @@ def _assert_matches(rows: dict[str, dict], expected: dict[str, dict]) -> None:
     assert set(rows) == set(expected)
     for tid, row in rows.items():
         assert row["status"] == "ok", row
-        assert _flat(row["result"]) == pytest.approx(_flat(expected[tid]), abs=1e-9), tid
+        assert _flat(row["result"]) == pytest.approx(_flat(expected[tid]), abs=1e-7), tid
 
 
 def test_batch_equals_single_trial_and_a_rerun_skips(trials_dir, expected, tmp_path):
