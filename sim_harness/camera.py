@@ -34,7 +34,7 @@ from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.se3 import invert, transform_points, validate_transform
 from sim_harness.errors import EmptyCloudError, UnreachablePoseError
 from sim_harness.robot import HOME_Q, T_HAND_TCP, PandaRobot
-from sim_harness.scene import Scene
+from sim_harness.scene import Scene, native_output_silenced
 
 Matrix = NDArray[np.float64]
 Points = NDArray[np.float64]
@@ -192,15 +192,16 @@ def render(
     """
     pose = validate_transform(T_base_camera, field="T_base_camera")
     w, h = config.width, config.height
-    _, _, rgba, depth_buffer, seg = p.getCameraImage(
-        w,
-        h,
-        viewMatrix=view_matrix(pose),
-        projectionMatrix=config.projection_matrix(),
-        renderer=scene.renderer_flag,
-        flags=p.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
-        physicsClientId=scene.client,
-    )
+    with native_output_silenced():  # the EGL plugin prints its vendor on the first frames
+        _, _, rgba, depth_buffer, seg = p.getCameraImage(
+            w,
+            h,
+            viewMatrix=view_matrix(pose),
+            projectionMatrix=config.projection_matrix(),
+            renderer=scene.renderer_flag,
+            flags=p.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+            physicsClientId=scene.client,
+        )
     rgb = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[:, :, :3].copy()
     d = np.asarray(depth_buffer, dtype=np.float64).reshape(h, w)
     near, far = config.near, config.far

@@ -21,7 +21,11 @@ other, so a scene created while another holds EGL uses TinyRenderer.
 
 from __future__ import annotations
 
+import os
 import pkgutil
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from types import TracebackType
 from typing import Literal
 
@@ -56,6 +60,29 @@ GRAVITY = -9.81
 SETTLE_STEPS = 240
 #: Gap left under an object when it is dropped onto the table, metres.
 DROP_GAP = 0.001
+
+
+@contextmanager
+def native_output_silenced() -> Iterator[None]:
+    """Send what PyBullet's C code prints to stdout (EGL and OpenGL banners) to /dev/null meanwhile.
+
+    The file descriptor 1 itself is redirected, since the prints bypass ``sys.stdout``; Python's
+    own buffered output is flushed first so that nothing is lost or reordered.
+    """
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no stdout to redirect
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
 
 
 class Scene:
@@ -130,7 +157,8 @@ class Scene:
             return -1
         path = loader.get_filename()  # type: ignore[attr-defined]
         try:
-            plugin = int(p.loadPlugin(path, "_eglRendererPlugin", physicsClientId=self.client))
+            with native_output_silenced():
+                plugin = int(p.loadPlugin(path, "_eglRendererPlugin", physicsClientId=self.client))
         except p.error:
             return -1
         return plugin
@@ -165,7 +193,8 @@ class Scene:
             return
         self._closed = True
         if self._plugin >= 0:
-            p.unloadPlugin(self._plugin, physicsClientId=self.client)
+            with native_output_silenced():
+                p.unloadPlugin(self._plugin, physicsClientId=self.client)
             Scene._egl_holder = None
         p.disconnect(physicsClientId=self.client)
 
