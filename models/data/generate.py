@@ -10,7 +10,6 @@ is refused rather than mixing two datasets.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Iterable
@@ -23,6 +22,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from models.data.chunks import ChunkSpec, family_spec, generate_chunk
+from models.jobs import check_manifest, dask_client
 from screwmetric.errors import InvalidInputError
 
 MANIFEST_VERSION = 1
@@ -76,30 +76,6 @@ def write_chunk(path: Path, columns: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-def _check_manifest(out: Path, manifest: dict[str, Any]) -> None:
-    path = out / "manifest.json"
-    if path.exists():
-        old = json.loads(path.read_text())
-        if old != manifest:
-            raise InvalidInputError(
-                f"{out} holds a dataset made with other settings ({old}); use another --out or the same settings",
-                field="out",
-            )
-    else:
-        path.write_text(json.dumps(manifest, indent=2) + "\n")
-
-
-def _client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
-    from dask.distributed import Client, LocalCluster
-
-    if scheduler:
-        return Client(scheduler), None
-    cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=40
-    )
-    return Client(cluster), cluster
-
-
 def generate_dataset(
     family: str,
     out: str | Path,
@@ -133,7 +109,9 @@ def generate_dataset(
         raise InvalidInputError("cuboids and draws must be >= 1", field="cuboids")
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out_dir, {"version": MANIFEST_VERSION, "family": family, "seed": seed, "cuboids": n, "draws": d})
+    check_manifest(
+        out_dir, {"version": MANIFEST_VERSION, "family": family, "seed": seed, "cuboids": n, "draws": d}, "dataset"
+    )
     todo = [i for i in range(n) if not chunk_path(out_dir, i).exists()]
     n_workers = workers or os.cpu_count() or 1
     start = time.perf_counter()
@@ -142,7 +120,7 @@ def generate_dataset(
         from dask.distributed import as_completed
         from tqdm import tqdm
 
-        client, cluster = _client(scheduler, n_workers)
+        client, cluster = dask_client(scheduler, n_workers)
         try:
             n_workers = len(client.scheduler_info().get("workers", {})) or n_workers
             futures = [

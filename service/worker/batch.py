@@ -11,8 +11,6 @@ worker; an exception inside a task is retried up to ``retries`` times).
 
 from __future__ import annotations
 
-import json
-import logging
 import os
 import statistics
 import time
@@ -23,7 +21,8 @@ from typing import Any
 
 import orjson
 
-from screwmetric.errors import InvalidInputError, ScrewGraspError
+from models.jobs import check_manifest, dask_client
+from screwmetric.errors import ScrewGraspError
 from service.worker.tasks import evaluate_trial, warm_worker
 from service.worker.trial import list_trials, parse_trial
 
@@ -114,19 +113,6 @@ class _ResultWriter:
         self._fh.close()
 
 
-def _check_manifest(out: Path, manifest: dict[str, Any]) -> None:
-    path = out / "manifest.json"
-    if path.exists():
-        old = json.loads(path.read_text())
-        if old != manifest:
-            raise InvalidInputError(
-                f"{out} holds an evaluation made with other settings ({old}); use another --out or the same settings",
-                field="out",
-            )
-    else:
-        path.write_text(json.dumps(manifest, indent=2) + "\n")
-
-
 def _error_row(name: str, exc: ScrewGraspError) -> dict[str, Any]:
     return {
         "trial_id": name,
@@ -137,22 +123,6 @@ def _error_row(name: str, exc: ScrewGraspError) -> dict[str, Any]:
         "error": exc.to_dict(),
         "finished_at": time.time(),
     }
-
-
-def dask_client(scheduler: str | None, workers: int) -> tuple[Any, Any]:
-    """A Dask client on ``scheduler``, or on a new LocalCluster of ``workers`` single-threaded processes.
-
-    Returns:
-        ``(client, cluster)``; ``cluster`` is ``None`` for an external scheduler.
-    """
-    from dask.distributed import Client, LocalCluster
-
-    if scheduler:
-        return Client(scheduler, timeout=30), None
-    cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL
-    )
-    return Client(cluster), cluster
 
 
 def _medians(rows: list[dict[str, Any]]) -> tuple[float | None, float | None]:
@@ -209,7 +179,7 @@ def run_batch(
     files = list_trials(trials_dir)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out_dir, {"version": MANIFEST_VERSION, "k": k, "m": m, "model": model})
+    check_manifest(out_dir, {"version": MANIFEST_VERSION, "k": k, "m": m, "model": model}, "evaluation")
     done = {str(r["trial_id"]) for r in read_results(out_dir)}
     pending = list(_pending(files, done))
     n_workers = workers or os.cpu_count() or 1
