@@ -83,3 +83,14 @@ def test_sim_run_cli_against_a_server(base_url, tmp_path):
 def test_every_task_has_enough_objects(task):
     assert sum(eligible(o, task) for o in study_objects()) >= 10
     assert len(study_objects(40)) == 40 and len({o.kind for o in study_objects(6)}) == 3
+
+
+def test_the_study_plans_over_grpc_too(server, tmp_path):
+    from screwgrasp_client.grpc import GrpcGraspClient
+
+    config = StudyConfig(objects=1, screws=1, tasks=("random",), task_trials=0, views=1, seed=5)
+    with GrpcGraspClient(server.grpc) as client:
+        summary = Study(client, tmp_path, config).run()
+    assert summary.trials == 1 and summary.by_task["random"]["plan_errors"] == 0
+    trial = read_trial(list_trials(tmp_path / "trials")[0])
+    assert trial.response is not None and trial.response["poses"]
