@@ -80,36 +80,42 @@ def _task_poses(start: Matrix, task: Task) -> list[Matrix]:
     return screw_motion_poses(start, task.axis, task.lifted_point(), task.angle, steps=steps)
 
 
-def feasible(robot: PandaRobot, grasp: ArrayLike, pregrasp: ArrayLike, task: Task, max_joint_step: float = 0.5) -> bool:
+def feasible(
+    robot: PandaRobot, grasp: ArrayLike, pregrasp: ArrayLike, task: Task, max_joint_step: float = 0.5
+) -> NDArray[np.float64] | None:
     """Whether IK reaches the hover, pre-grasp and grasp poses and then follows the whole task motion.
 
     The check a controller makes before it moves: the same chain of poses :func:`execute_task`
     drives through, each IK seeded with the previous answer (so the arm stays on one branch), and
     the joint-space path to the hover pose and the pre-grasp configuration checked statically
     against the table and the object. The robot's state is unchanged.
+
+    Returns:
+        The hover configuration the check found (pass it to :func:`execute_task`, so that the
+        motion starts on the branch that was checked), shape (7,); None when not feasible.
     """
     hover = robot.ik_solution(hover_pose(pregrasp, task))
     if not hover.success:
-        return False
+        return None
     pre = robot.ik_solution(pregrasp, seed=hover.q)
     if not pre.success:
-        return False
+        return None
     now = robot.joint_positions()
     path = [now + (hover.q - now) * s for s in np.linspace(0.2, 1.0, 5)] + [pre.q]
     if _path_collides(robot, path):
-        return False
+        return None
     at = robot.ik_solution(grasp, seed=pre.q)
     if not at.success:
-        return False
+        return None
     start = np.array(grasp, dtype=np.float64)
     start[2, 3] += task.lift
     q = at.q
     for pose in [start, *_task_poses(start, task)[1:]]:
         sol = robot.ik_solution(pose, seed=q, restarts=0, try_home=False)
         if not sol.success or float(np.abs(sol.q - q).max()) > max_joint_step:
-            return False
+            return None
         q = sol.q
-    return True
+    return np.asarray(hover.q, dtype=np.float64)
 
 
 def _path_collides(robot: PandaRobot, configurations: Sequence[NDArray[np.float64]]) -> bool:
@@ -125,11 +131,18 @@ def _path_collides(robot: PandaRobot, configurations: Sequence[NDArray[np.float6
         robot.set_joint_positions(saved)
 
 
-def first_feasible(robot: PandaRobot, candidates: Sequence[tuple[ArrayLike, ArrayLike]], task: Task) -> int | None:
-    """Index of the first ``(grasp, pregrasp)`` pair that passes :func:`feasible`, in the given order."""
+def first_feasible(
+    robot: PandaRobot, candidates: Sequence[tuple[ArrayLike, ArrayLike]], task: Task
+) -> tuple[int, NDArray[np.float64]] | None:
+    """The first ``(grasp, pregrasp)`` pair that passes :func:`feasible`, in the given order.
+
+    Returns:
+        ``(index, hover configuration)``, or None when no pair is feasible.
+    """
     for i, (grasp, pregrasp) in enumerate(candidates):
-        if feasible(robot, grasp, pregrasp, task):
-            return i
+        hover_q = feasible(robot, grasp, pregrasp, task)
+        if hover_q is not None:
+            return i, hover_q
     return None
 
 
@@ -155,7 +168,13 @@ def _in_hand(robot: PandaRobot, scene: Scene) -> Matrix:
 
 
 def execute_task(
-    scene: Scene, robot: PandaRobot, grasp: ArrayLike, pregrasp: ArrayLike, width: float, task: Task
+    scene: Scene,
+    robot: PandaRobot,
+    grasp: ArrayLike,
+    pregrasp: ArrayLike,
+    width: float,
+    task: Task,
+    hover_q: ArrayLike | None = None,
 ) -> Outcome:
     """Grasp at ``grasp`` (4, 4 TCP pose, base frame) from ``pregrasp`` and run ``task``.
 
@@ -169,6 +188,7 @@ def execute_task(
         pregrasp: TCP pose before the approach.
         width: Opening before closing, metres.
         task: The task: its screw, angle and lift.
+        hover_q: The hover configuration :func:`feasible` found; by default IK is solved again.
 
     Returns:
         The outcome; the scene is left as the motion ends (restore a saved state to try again).
@@ -180,7 +200,10 @@ def execute_task(
     hover = hover_pose(pregrasp, task)
     bodies = robot.default_collision_bodies()
     try:
-        motion = robot.move_to_pose(hover, collision_bodies=bodies, stop_on_collision=True)
+        if hover_q is None:
+            motion = robot.move_to_pose(hover, collision_bodies=bodies, stop_on_collision=True)
+        else:
+            motion = robot.move_joints(hover_q, collision_bodies=bodies, stop_on_collision=True)
         if not motion.collided and motion.reached and not np.allclose(hover, pregrasp):
             motion = robot.move_linear(pregrasp, collision_bodies=bodies, stop_on_collision=True)
     except UnreachablePoseError as exc:

@@ -229,8 +229,9 @@ class Study:
         chosen = first_feasible(robot, candidates, task)
         if chosen is None:
             return _feasible_outcome(f"none of the {len(order)} poses is reachable through the task", task), None
-        pose = plan.poses[order[chosen]]
-        return execute_task(scene, robot, pose.matrix, pose.pregrasp_matrix, pose.width, task), pose.rank
+        index, hover_q = chosen
+        pose = plan.poses[order[index]]
+        return execute_task(scene, robot, pose.matrix, pose.pregrasp_matrix, pose.width, task, hover_q), pose.rank
 
     def _trial(
         self,
