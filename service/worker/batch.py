@@ -22,7 +22,7 @@ from typing import Any
 import orjson
 
 from models.jobs import check_manifest, dask_client
-from screwmetric.errors import ScrewGraspError
+from screwmetric.errors import InvalidInputError, ScrewGraspError
 from service.worker.tasks import evaluate_trial, warm_worker
 from service.worker.trial import list_trials, parse_trial
 
@@ -132,15 +132,26 @@ def _medians(rows: list[dict[str, Any]]) -> tuple[float | None, float | None]:
 
 
 def _pending(files: list[Path], done: set[str]) -> Iterator[tuple[str, bytes | ScrewGraspError]]:
-    """``(trial_id, document)`` for each trial without a result; a bad file yields its error."""
+    """``(trial_id, document)`` for each trial without a result; a bad file yields its error.
+
+    A file whose ``trial_id`` an earlier file already has is an error too (keyed by its file
+    name): results are keyed by trial id, so the second would overwrite or duplicate the first.
+    """
+    seen: set[str] = set()
     for path in files:
         text = path.read_bytes()
         try:
             trial_id = parse_trial(text, path.name).trial_id
+            if trial_id in seen:
+                raise InvalidInputError(
+                    f"{path.name}: trial_id {trial_id!r} is already used by another file; give each trial its own id",
+                    field="trial_id",
+                )
         except ScrewGraspError as exc:
             if path.stem not in done:
                 yield path.stem, exc
             continue
+        seen.add(trial_id)
         if trial_id not in done:
             yield trial_id, text
 

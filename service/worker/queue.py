@@ -143,7 +143,7 @@ class EvaluationQueue:
 
     def _dask(self) -> Any:
         with self._lock:
-            if self._client is not None:
+            if self._client is not None and self._client.status not in ("closing", "closed"):
                 return self._client
         try:
             from dask.distributed import Client
@@ -185,8 +185,12 @@ class EvaluationQueue:
     def _dask_done(self, eid: str, future: Future[Any]) -> None:
         with self._lock:
             self._futures.pop(eid, None)
-        if self._stop.is_set() or future.cancelled():
+        if self._stop.is_set():
             return  # left running: requeued at the next start-up
+        if future.cancelled():  # the connection to the cluster was lost: try again
+            self.store.requeue(eid)
+            self._wake.set()
+            return
         try:
             row = future.result()
         except Exception as exc:  # the task failed on every retry

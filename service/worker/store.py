@@ -119,6 +119,11 @@ class EvaluationStore:
             )
         return cursor.rowcount == 1
 
+    def requeue(self, eid: str) -> None:
+        """Put a ``running`` evaluation back in the queue (its worker or cluster was lost)."""
+        with self._lock:
+            self._db.execute("UPDATE evaluations SET status = 'queued' WHERE id = ? AND status = 'running'", (eid,))
+
     def requeue_running(self) -> int:
         """Put every ``running`` evaluation back in the queue (at start-up: its runner is gone)."""
         with self._lock:

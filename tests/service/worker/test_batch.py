@@ -68,10 +68,14 @@ def test_bad_trial_file_is_reported_not_fatal(tmp_path):
     trials.mkdir()
     make_trials(trials, n=1, points=600)
     (trials / "broken.json").write_text('{"format": "screwgrasp.trial", "version": 1}')
+    original = next(p for p in trials.glob("*.json") if p.name != "broken.json")
+    (trials / "zz-copy.json").write_bytes(original.read_bytes())  # the same trial_id twice
     summary = run_batch(trials, tmp_path / "out", workers=1, progress=False)
-    assert summary.evaluated == 2 and summary.failed == 1
+    assert summary.evaluated == 3 and summary.failed == 2
     rows = _by_id(tmp_path / "out")
     assert rows["broken"]["status"] == "error" and rows["broken"]["error"]["code"] == "invalid_input"
+    assert rows["zz-copy"]["error"]["field"] == "trial_id" and rows[original.stem]["status"] == "ok"
+    assert run_batch(trials, tmp_path / "out", workers=1, progress=False).evaluated == 0
 
 
 def test_a_torn_last_line_is_dropped_and_redone(trials_dir, expected, tmp_path):

@@ -17,6 +17,10 @@ def test_lifecycle_survives_reopening(tmp_path):
     assert store.claim(a) and not store.claim(a)
     store.finish(a, result={"fge": 1.0})
     assert store.claim(b)
+    store.requeue(b)
+    assert store.get(b).status == "queued" and store.claim(b)
+    store.requeue(a)  # done stays done
+    assert store.get(a).status == "done"
     store.close()
 
     again = EvaluationStore(tmp_path / "db" / "e.sqlite3")  # a restart
