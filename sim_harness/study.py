@@ -8,7 +8,8 @@ cylinders and models):
   ``execute_random``);
 * **tasks** (``pivot``, ``pour``, ``screw``; ``task_trials`` each, cycling over the eligible
   objects with a new placement every time): capture, plan, pick the best-ranked pose that
-  :func:`~sim_harness.execute.feasible` passes, execute and measure
+  :func:`~sim_harness.execute.feasible` passes (when none of the region's poses does, plan once
+  more with the region widened to :data:`WIDE_THRESHOLD`), execute and measure
   (:func:`~sim_harness.execute.execute_task`); then put the world back and do the same with the
   task-agnostic baseline — the feasible pose nearest the box centre among every pose the service
   finds (threshold 0.001, up to 200 poses).
@@ -42,6 +43,8 @@ from sim_harness.scene import DEFAULT_OBJECT_XY, Scene
 from sim_harness.tasks import Task, make_task
 
 EXECUTED_TASKS = ("pivot", "pour", "screw")
+#: Region threshold of the second plan when no pose of the default region (0.7) is feasible.
+WIDE_THRESHOLD = 0.3
 
 
 class PlanClient(Protocol):
@@ -126,6 +129,7 @@ class TrialRecord:
         ours: Outcome with our top feasible pose (None when not executed).
         baseline: Outcome with the baseline pose (None when not executed).
         ours_rank: Rank of the executed pose among the service's (None when none was feasible).
+        widened: The region had no feasible pose and the executed one came from the widened plan.
         error: Why the trial could not be planned, if so.
     """
 
@@ -138,6 +142,7 @@ class TrialRecord:
     baseline: dict[str, Any] | None = None
     ours_rank: int | None = None
     error: str | None = None
+    widened: bool = False
 
 
 @dataclass(frozen=True)
@@ -253,13 +258,22 @@ class Study:
         ours = base = None
         rank = None
         grasp = None
+        widened = False
         if execute:
             state = scene.save_state()
             q_home = robot.joint_positions()
+            executed = plan
             outcome, rank = self._execute(scene, robot, task, plan, list(range(len(plan.poses))))
+            if rank is None:  # nothing in the region can follow the task: widen the region once
+                try:
+                    executed, _ = self._plan(cloud, task, max_poses=100, threshold=WIDE_THRESHOLD)
+                    outcome, rank = self._execute(scene, robot, task, executed, list(range(len(executed.poses))))
+                    widened = True
+                except GraspServiceError:
+                    pass
             ours = outcome.to_dict()
             if rank is not None:
-                grasp = plan.poses[rank - 1].matrix
+                grasp = executed.poses[rank - 1].matrix
             if self.config.baseline:
                 scene.restore_state(state)
                 robot.set_joint_positions(q_home, opening=0.08)
@@ -276,13 +290,15 @@ class Study:
             robot.set_joint_positions(q_home, opening=0.08)
         meta: dict[str, Any] = {"plan_ms": plan_ms, "renderer": scene.renderer, "views": len(cloud.views)}
         if ours is not None:
-            meta.update(success=bool(ours["success"]), outcome=ours, pose_rank=rank)
+            meta.update(success=bool(ours["success"]), outcome=ours, pose_rank=rank, region_widened=widened)
         if base is not None:
             meta.update(baseline_success=bool(base["success"]), baseline_outcome=base)
         self._write(trial_id, spec, cloud, task, plan, meta)
         if self.recording is not None:
             self.recording.trial(trial_id, cloud, task, plan.region_indices, plan.region_scores, grasp, ours)
-        return TrialRecord(trial_id, spec.name, task.name, len(cloud.points), plan_ms, ours, base, rank)
+        return TrialRecord(
+            trial_id, spec.name, task.name, len(cloud.points), plan_ms, ours, base, rank, widened=widened
+        )
 
     def _write(
         self,
