@@ -199,14 +199,14 @@ def run_batch(
     startup = 0.0
     writer = _ResultWriter(results_path(out_dir))
     try:
-        todo: list[tuple[str, bytes]] = []
+        to_run: list[tuple[str, bytes]] = []
         for tid, doc in pending:
             if isinstance(doc, ScrewGraspError):
                 writer.write(_error_row(tid, doc))
                 evaluated += 1
             else:
-                todo.append((tid, doc))
-        if todo:
+                to_run.append((tid, doc))
+        if to_run:
             from dask.distributed import as_completed
             from tqdm import tqdm
 
@@ -219,9 +219,9 @@ def run_batch(
                 startup = time.perf_counter() - start
                 futures = [
                     client.submit(evaluate_trial, doc, k, m, model, key=f"fge-{model}-{k}-{m}-{tid}", retries=retries)
-                    for tid, doc in todo
+                    for tid, doc in to_run
                 ]
-                bar = tqdm(total=len(todo), unit="trial", disable=not progress, desc="fge", smoothing=0.1)
+                bar = tqdm(total=len(to_run), unit="trial", disable=not progress, desc="fge", smoothing=0.1)
                 for future in as_completed(futures):
                     writer.write(future.result())
                     evaluated += 1
