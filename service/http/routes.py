@@ -55,6 +55,20 @@ async def _run(settings: ServiceSettings, fn: Callable[..., T], *args: Any, **kw
         ) from exc
 
 
+M = TypeVar("M", bound=pydantic.BaseModel)
+
+
+async def _read_json(request: Request, settings: ServiceSettings, model: type[M], route: str) -> M:
+    """The validated JSON body of ``route`` (415 for another media type, 413 past the size limit, 422 invalid)."""
+    if media_type(request) != "application/json":
+        raise UnsupportedMediaTypeError(f"{route} takes application/json", field="body")
+    body = await read_body(request, settings.max_body_bytes)
+    try:
+        return model.model_validate_json(body)
+    except pydantic.ValidationError as exc:
+        raise error_from_validation(exc) from exc
+
+
 def _json(payload: Any) -> Response:
     return json_response(payload)
 
@@ -125,13 +139,7 @@ async def plan_route(
 )
 async def metric_route(request: Request, settings: ServiceSettings = Depends(get_settings)) -> Response:
     """``POST /v1/metric``: a JSON :class:`~service.schemas.MetricRequest`."""
-    if media_type(request) != "application/json":
-        raise UnsupportedMediaTypeError("POST /v1/metric takes application/json", field="body")
-    body = await read_body(request, settings.max_body_bytes)
-    try:
-        parsed = MetricRequest.model_validate_json(body)
-    except pydantic.ValidationError as exc:
-        raise error_from_validation(exc) from exc
+    parsed = await _read_json(request, settings, MetricRequest, "POST /v1/metric")
     instance, params = metric_request_to_domain(parsed)
     solve = solve_reference if parsed.solver == "reference" else solve_fast
     result = await _run(settings, solve, instance, params)
@@ -155,13 +163,7 @@ async def create_evaluation_route(
     queue: EvaluationQueue = Depends(get_evaluations),
 ) -> Response:
     """``POST /v1/evaluations``: a JSON :class:`~service.schemas.EvaluationRequest`; 202 and the queued evaluation."""
-    if media_type(request) != "application/json":
-        raise UnsupportedMediaTypeError("POST /v1/evaluations takes application/json", field="body")
-    body = await read_body(request, settings.max_body_bytes)
-    try:
-        parsed = EvaluationRequest.model_validate_json(body)
-    except pydantic.ValidationError as exc:
-        raise error_from_validation(exc) from exc
+    parsed = await _read_json(request, settings, EvaluationRequest, "POST /v1/evaluations")
     if parsed.trial.cloud.count > settings.max_points:
         raise PayloadTooLargeError(
             f"the trial has {parsed.trial.cloud.count} points; the limit is {settings.max_points}", field="trial.cloud"
