@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from screwgrasp.cli.output import print_json, progress_bar
+from screwgrasp.cli.output import print_fields, print_json, progress_bar
 
 bench_app = typer.Typer(help="Benchmarks that print measured numbers.", no_args_is_help=True)
 
@@ -28,8 +28,7 @@ def bench_socp(
     if as_json:
         print_json(result.to_dict())
         return
-    for key, value in result.to_dict().items():
-        typer.echo(f"{key:>22}: {value:.6g}" if isinstance(value, float) else f"{key:>22}: {value}")
+    print_fields(result.to_dict(), digits=6)
 
 
 @bench_app.command("network")
@@ -53,8 +52,7 @@ def bench_network(
     if as_json:
         print_json(result.to_dict())
         return
-    for key, value in result.to_dict().items():
-        typer.echo(f"{key:>10}: {value:.4g}" if isinstance(value, float) else f"{key:>10}: {value}")
+    print_fields(result.to_dict(), digits=4)
 
 
 @bench_app.command("plan")

@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from screwgrasp.cli.output import print_json, reported_errors
+from screwgrasp.cli.output import print_fields, print_json, reported_errors
 from screwgrasp.cli.plan import AxisOpt, CloudArg, EnvOpt, PointOpt, UpOpt, _params
 
 fge_app = typer.Typer(help="FGE: how close the network's grasps come to the SOCP optimum.", no_args_is_help=True)
@@ -79,8 +79,7 @@ def fge_run(
     if as_json:
         print_json(summary.to_dict())
         return
-    for key, value in summary.to_dict().items():
-        typer.echo(f"{key:>16}: {value:.4g}" if isinstance(value, float) else f"{key:>16}: {value}")
+    print_fields(summary.to_dict(), digits=4)
 
 
 @fge_app.command("report")

@@ -21,6 +21,14 @@ def print_json(payload: Any) -> None:
     sys.stdout.flush()
 
 
+def print_fields(fields: dict[str, Any], digits: int = 4) -> None:
+    """Print ``key: value`` lines, keys right-aligned, floats to ``digits`` significant digits."""
+    width = max((len(k) for k in fields), default=0)
+    for key, value in fields.items():
+        text = f"{value:.{digits}g}" if isinstance(value, float) else str(value)
+        typer.echo(f"{key:>{width}}: {text}")
+
+
 @contextmanager
 def reported_errors(as_json: bool) -> Iterator[None]:
     """Turn the project's errors into a printed error and exit code 2 (1 for server-side faults).
