@@ -165,10 +165,11 @@ def condition_cloud(
     outliers = 0
     spacing = None
     if cloud_filter == "robust":
-        density = neighbourhood_density(points[rows])
+        candidates = points if rows.shape[0] == received else points[rows]  # nothing removed yet: no copy
+        density = neighbourhood_density(candidates)
         out = density_outliers(density)
         out |= detached_pieces(density, ~out)
-        out |= off_footprint(points[rows], up, density, ~out)
+        out |= off_footprint(candidates, up, density, ~out)
         outliers = int(np.count_nonzero(out))
         rows = rows[~out]
         spacing = density.spacing

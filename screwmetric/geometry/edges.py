@@ -155,35 +155,77 @@ def _design_by_bin() -> Array:
     return np.ascontiguousarray(np.moveaxis(design, 2, 0).reshape(design.shape[2], -1))
 
 
-def _solve_subsets(solvers: Array, rhs: Array) -> Array:
-    """Every subset's least-squares coefficients, ``solvers @ rhs`` on each subset's own columns.
+def _solve_subsets(solvers: Array, rhs: Array, yy: Array) -> tuple[Array, Array, Array, Array]:
+    """Every subset's least-squares fit on its own columns: residuals, validity and ``(A, B)``.
 
-    Subsets hold one or two columns, so each is a 2 x 2 or 1 x 1 product written out: the same
-    numbers as the padded 4 x 4 product at a fraction of its cost.
+    Subsets hold one or two columns, so each solve ``solvers @ rhs`` is a 2 x 2 or 1 x 1 product
+    written out, and the residual of a least-squares fit is ``y^T y - coef . rhs``.
+
+    Args:
+        solvers: Shape (subsets, H, S, 4, 4) (:func:`_model`).
+        rhs: ``design^T y``, shape (W, H, S, 4).
+        yy: ``y^T y`` per window, shape (W,).
+
+    Returns:
+        ``(sse, feasible, spike, plateau)``, each shape (W, subsets, H, S): the residual sum of
+        squares, whether every coefficient is non-negative, and the spike's and plateau's
+        coefficients (0 where the subset lacks them).
     """
-    coef = np.zeros((rhs.shape[0], len(_SUBSETS), *rhs.shape[1:]))
+    shape = (rhs.shape[0], len(_SUBSETS), *rhs.shape[1:3])
+    sse, feasible = np.empty(shape), np.empty(shape, dtype=bool)
+    spike, plateau = np.zeros(shape), np.zeros(shape)
     for k, subset in enumerate(_SUBSETS):
+        coefs = []
         if len(subset) == 2:
             i, j = subset
             ri, rj = rhs[..., i], rhs[..., j]
-            coef[:, k, ..., i] = solvers[k, :, :, i, i] * ri + solvers[k, :, :, i, j] * rj
-            coef[:, k, ..., j] = solvers[k, :, :, j, i] * ri + solvers[k, :, :, j, j] * rj
+            coefs.append((i, solvers[k, :, :, i, i] * ri + solvers[k, :, :, i, j] * rj, ri))
+            coefs.append((j, solvers[k, :, :, j, i] * ri + solvers[k, :, :, j, j] * rj, rj))
         else:
             (i,) = subset
-            coef[:, k, ..., i] = solvers[k, :, :, i, i] * rhs[..., i]
-    return coef
+            coefs.append((i, solvers[k, :, :, i, i] * rhs[..., i], rhs[..., i]))
+        explained = coefs[0][1] * coefs[0][2]
+        ok = coefs[0][1] >= 0.0
+        for _, coef, r in coefs[1:]:
+            explained += coef * r
+            ok &= coef >= 0.0
+        sse[:, k] = yy[:, None, None] - explained
+        feasible[:, k] = ok
+        for column, coef, _ in coefs:
+            if column == 0:
+                spike[:, k] = coef
+            elif column == 1:
+                plateau[:, k] = coef
+    return sse, feasible, spike, plateau
 
 
-def _fit_windows(
-    windows: list[Array], tops: list[float], sigma_range: tuple[float, float] | None = None
-) -> list[FaceFit]:
-    """Fit the upper face to each window of projections, all windows in one batch.
+class _Search(NamedTuple):
+    """The grid search of a batch of fit windows (:func:`_search`).
+
+    Attributes:
+        score: Model score per window, subset, face offset and noise level, shape
+            (W, subsets, H, S); ``inf`` where a coefficient would be negative.
+        spike: The spike's coefficient ``A``, same shape.
+        plateau: The plateau's coefficient ``B``, same shape.
+        tops: Each window's robust extreme, metres.
+        sizes: Points in each window.
+    """
+
+    score: Array
+    spike: Array
+    plateau: Array
+    tops: list[float]
+    sizes: list[int]
+
+
+def _search(windows: list[Array], tops: list[float]) -> _Search:
+    """Score every candidate face of each window, all windows in one batch.
 
     Window ``w`` holds projections >= ``tops[w] - WINDOW_IN``; those past ``tops[w] + WINDOW_OUT``
     are left out. The histograms are stacked, so the whole grid search is a few array operations
     however many faces there are.
     """
-    h, design, solvers = _model()
+    _, design, solvers = _model()
     n_bins = design.shape[2]
     hist = np.zeros((len(windows), n_bins))
     for w, (window, top) in enumerate(zip(windows, tops, strict=True)):
@@ -191,26 +233,34 @@ def _fit_windows(
         hist[w] = np.bincount(bins[bins < n_bins], minlength=n_bins)
     n_h, n_s, _, n_c = design.shape
     rhs = (hist @ _design_by_bin()).reshape(len(windows), n_h, n_s, n_c)  # (W, H, S, columns)
-    coef = _solve_subsets(solvers, rhs)  # (W, subsets, H, S, 4)
-    sse = np.sum(hist * hist, axis=1)[:, None, None, None] - np.sum(coef * rhs[:, None], axis=-1)
+    sse, feasible, spike, plateau = _solve_subsets(solvers, rhs, np.sum(hist * hist, axis=1))
     # Model choice (BIC-like, Poisson variance ~ the mean count): a spike must earn its parameters,
     # or shot noise on a plateau's edge passes for a face.
     variance = np.maximum(hist.mean(axis=1), 1.0)[:, None, None, None]
     score = sse / variance + MODEL_PENALTY * np.log(n_bins) * _SIZES[None, :, None, None]
-    score = np.where(np.all(coef >= 0.0, axis=-1), score, np.inf)
+    score[~feasible] = np.inf
+    return _Search(score, spike, plateau, list(tops), [int(window.shape[0]) for window in windows])
+
+
+def _best(search: _Search, w: int, sigma_range: tuple[float, float] | None = None) -> FaceFit:
+    """Window ``w``'s best face, with noise levels only in ``sigma_range`` (metres) when given.
+
+    A window with fewer than :data:`MIN_WINDOW_POINTS` points, or no feasible candidate, returns
+    its robust extreme with ``sigma`` NaN.
+    """
+    score = search.score[w]
     if sigma_range is not None:
         allowed = (sigma_range[0] - 1e-12 <= SIGMAS) & (sigma_range[1] + 1e-12 >= SIGMAS)
         if allowed.any():
-            score[..., ~allowed] = np.inf
-    fits = []
-    for w, top in enumerate(tops):
-        k, i, j = np.unravel_index(int(np.argmin(score[w])), score.shape[1:])
-        if windows[w].shape[0] < MIN_WINDOW_POINTS or not np.isfinite(score[w, k, i, j]):
-            fits.append(FaceFit(top, float("nan"), 0.0, 0.0))
-            continue
-        a, b = coef[w, k, i, j, 0], coef[w, k, i, j, 1]
-        fits.append(FaceFit(float(top - WINDOW_IN + h[i]), float(SIGMAS[j]), float(a), float(b)))
-    return fits
+            score = np.where(allowed, score, np.inf)
+    k, i, j = np.unravel_index(int(np.argmin(score)), score.shape)
+    top = search.tops[w]
+    if search.sizes[w] < MIN_WINDOW_POINTS or not np.isfinite(score[k, i, j]):
+        return FaceFit(top, float("nan"), 0.0, 0.0)
+    h = _model()[0]
+    return FaceFit(
+        float(top - WINDOW_IN + h[i]), float(SIGMAS[j]), float(search.spike[w, k, i, j]), float(search.plateau[w, k, i, j])
+    )
 
 
 def _windows(proj: Array) -> tuple[list[Array], list[float]]:
@@ -270,9 +320,9 @@ def fit_face_pair(
     Returns:
         ``(lower, upper)``.
     """
-    windows, tops = _windows(proj / scale)
+    search = _search(*_windows(proj / scale))
     band = None if sigma_range is None else (sigma_range[0] / scale, sigma_range[1] / scale)
-    upper, lower = _fit_windows(windows, tops, band)
+    upper, lower = _best(search, 0, band), _best(search, 1, band)
     return _scaled(lower, scale, -1.0), _scaled(upper, scale)
 
 
@@ -314,7 +364,8 @@ def fit_faces(proj: Array, scale: float = 1.0) -> tuple[list[tuple[FaceFit, Face
         w, t = _windows(np.ascontiguousarray(proj[:, k]) / scale)
         windows += w
         tops += t
-    free = _fit_windows(windows, tops)  # per axis: upper, then lower (as an upper of -proj)
+    search = _search(windows, tops)
+    free = [_best(search, w) for w in range(len(windows))]  # per axis: upper, then lower (as an upper of -proj)
     finite = [f for f in free if np.isfinite(f.sigma)]
     noise = None
     if finite:
@@ -326,9 +377,8 @@ def fit_faces(proj: Array, scale: float = 1.0) -> tuple[list[tuple[FaceFit, Face
         cumulative = np.cumsum(weights[order])
         noise = float(sigmas[order][int(np.searchsorted(cumulative, 0.5 * cumulative[-1]))])
         band = (noise / SIGMA_FACTOR, noise * SIGMA_FACTOR)
-        off = [i for i, f in enumerate(free) if np.isfinite(f.sigma) and not band[0] <= f.sigma <= band[1]]
-        if off:
-            for i, fit in zip(off, _fit_windows([windows[i] for i in off], [tops[i] for i in off], band), strict=True):
-                free[i] = fit
+        for w, fit in enumerate(free):
+            if np.isfinite(fit.sigma) and not band[0] <= fit.sigma <= band[1]:
+                free[w] = _best(search, w, band)  # the same candidates, scored once
     out = [(_scaled(free[2 * k + 1], scale, -1.0), _scaled(free[2 * k], scale)) for k in range(proj.shape[1])]
     return out, None if noise is None else noise * scale

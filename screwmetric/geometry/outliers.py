@@ -50,8 +50,10 @@ def _neighbourhood_counts(
     scaled = (points - lower) * (1.0 / voxel)
     np.clip(scaled, -1.0, dims.astype(np.float64), out=scaled)
     idx = np.floor(scaled).astype(np.int64) + 1
-    outside = np.any((idx == 0) | (idx == dims + 1), axis=1)
     flat = (idx[:, 0] * shape[1] + idx[:, 1]) * shape[2] + idx[:, 2]
+    padding = np.ones(shape, dtype=bool)
+    padding[1:-1, 1:-1, 1:-1] = False
+    outside = padding.reshape(-1)[flat]
     grid = np.bincount(flat, minlength=shape[0] * shape[1] * shape[2]).astype(np.int32).reshape(shape)
     grid[0], grid[-1], grid[:, 0], grid[:, -1], grid[:, :, 0], grid[:, :, -1] = 0, 0, 0, 0, 0, 0
     summed = grid.copy()  # separable 3-box sum; the padding is empty, so the borders need no care
@@ -166,10 +168,14 @@ def detached_pieces(density: Density, keep: NDArray[np.bool_]) -> NDArray[np.boo
         return out
     occupied = np.zeros(int(np.prod(density.grid_shape)), dtype=bool)
     occupied[index] = True
-    labels, count = label(occupied.reshape(density.grid_shape), structure=np.ones((3, 3, 3), dtype=bool))
+    occupied = occupied.reshape(density.grid_shape)
+    # label only the occupied voxels' bounding block (the grid's margins are empty): same labels
+    cells = np.unravel_index(index, density.grid_shape)
+    block = tuple(slice(int(c.min()), int(c.max()) + 1) for c in cells)
+    labels, count = label(occupied[block], structure=np.ones((3, 3, 3), dtype=bool))
     if count <= 1:
         return out
-    point_labels = labels.reshape(-1)[index]
+    point_labels = labels[tuple(c - b.start for c, b in zip(cells, block, strict=True))]
     sizes = np.bincount(point_labels, minlength=count + 1)
     out[keep] = sizes[point_labels] < COMPONENT_FRACTION * sizes[1:].max()
     return out
@@ -217,9 +223,7 @@ def off_footprint(
     if not low.any() or not above.any():
         return out
     if density is not None and abs(float(up[2])) > 1.0 - 1e-9 and density.voxel_index.shape[0] == points.shape[0]:
-        sy, sz = density.grid_shape[1], density.grid_shape[2]
-        column = density.voxel_index // sz  # the voxel's (x, y) column, flat
-        cells = np.stack([column // sy, column % sy], axis=1)
+        column = density.voxel_index // density.grid_shape[2]  # the voxel's (x, y) column, flat
         shape = density.grid_shape[:2]
     else:
         u = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
@@ -228,8 +232,9 @@ def off_footprint(
         plane = np.stack([points @ u, points @ v], axis=1)
         cells = np.floor((plane - plane.min(axis=0)) / FOOTPRINT_CELL).astype(np.int64) + 1
         shape = (int(cells[:, 0].max()) + 2, int(cells[:, 1].max()) + 2)
-    footprint = np.zeros(shape, dtype=bool)
-    footprint[cells[above, 0], cells[above, 1]] = True
-    footprint = binary_dilation(footprint, structure=np.ones((3, 3), dtype=bool))
-    out[low] = ~footprint[cells[low, 0], cells[low, 1]]
+        column = cells[:, 0] * shape[1] + cells[:, 1]
+    footprint = np.zeros(shape[0] * shape[1], dtype=bool)
+    footprint[column[above]] = True
+    footprint = binary_dilation(footprint.reshape(shape), structure=np.ones((3, 3), dtype=bool)).reshape(-1)
+    out[low] = ~footprint[column[low]]
     return out

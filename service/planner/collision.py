@@ -37,10 +37,13 @@ class OccupancyGrid:
         idx = np.clip(np.floor((points - self.lower) / self.size).astype(np.int64), 0, self.counts - 1)
         shape = tuple(int(c) for c in self.counts)
         flat = np.ravel_multi_index((idx[:, 0], idx[:, 1], idx[:, 2]), shape)
-        occupancy = np.bincount(flat, minlength=int(np.prod(shape))).reshape(shape)
-        # integral[i, j, k] = points in voxels [0, i) x [0, j) x [0, k)
-        integral = np.zeros(tuple(c + 1 for c in shape), dtype=np.int64)
-        integral[1:, 1:, 1:] = occupancy.cumsum(0).cumsum(1).cumsum(2)
+        occupancy = np.bincount(flat, minlength=int(np.prod(shape))).astype(np.int32).reshape(shape)
+        # integral[i, j, k] = points in voxels [0, i) x [0, j) x [0, k) (int32: a cloud has < 2^31 points)
+        integral = np.zeros(tuple(c + 1 for c in shape), dtype=np.int32)
+        inner = integral[1:, 1:, 1:]
+        np.cumsum(occupancy, axis=0, out=inner)
+        np.cumsum(inner, axis=1, out=inner)
+        np.cumsum(inner, axis=2, out=inner)
         self.integral = integral
 
     def count_in_boxes(self, lo: Array, hi: Array) -> NDArray[np.int64]:

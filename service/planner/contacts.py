@@ -259,7 +259,8 @@ def contacts_and_slopes(
     around = (cells[:, None, :] + steps[None, :, :]).reshape(-1, 2)
     inside = (around[:, 0] >= 0) & (around[:, 0] < n_x) & (around[:, 1] >= 0) & (around[:, 1] < n_z)
     query = np.vstack([cells, around[inside]])
-    unique, inverse = np.unique(query, axis=0, return_inverse=True)
+    flat_unique, inverse = np.unique(query[:, 0] * n_z + query[:, 1], return_inverse=True)  # 1-D: fast
+    unique = np.stack([flat_unique // n_z, flat_unique % n_z], axis=1)
     measured = cell_contacts(local, point_cells, unique, xs, zs, half_extents, noise)
     inverse = inverse.reshape(-1)
     y = np.full((query.shape[0], 2), np.nan)

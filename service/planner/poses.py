@@ -16,6 +16,7 @@ opening would exceed the hand's is dropped.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -61,19 +62,20 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
     than ``atan(mu)`` against the jaws (:func:`~service.planner.contacts.contacts_and_slopes`): the
     pads would slide off it, whatever the grid's box faces promise.
     """
-    rng = np.random.default_rng(opts.seed)
+    rng = np.random.default_rng(opts.seed) if opts.heuristic == "random" else None
     parts = []
     for k, fp in enumerate(face_plans):
-        if opts.heuristic == "cells":
+        if rng is None:  # "cells": argwhere lists each cell once
             cells = np.argwhere(fp.occupied & (fp.cell_scores >= cut))
             xz = None
+            unique, inverse = cells, np.arange(cells.shape[0])
         else:
             scores = fp.cell_scores[fp.point_cells[:, 0], fp.point_cells[:, 1]]
             picked = rng.permutation(np.flatnonzero(scores >= cut))[: 4 * opts.max_poses]
             cells, xz = fp.point_cells[picked], fp.local[picked][:, [0, 2]]
+            unique, inverse = np.unique(cells, axis=0, return_inverse=True)
         if cells.shape[0] == 0:
             continue
-        unique, inverse = np.unique(cells, axis=0, return_inverse=True)
         # One measurement of the cells and their neighbours: the contacts, and whether the surface
         # stays within the pads' friction cone (antipodal on the measured surface)
         measured, slopes = contacts_and_slopes(
@@ -105,6 +107,7 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
     )
 
 
+@lru_cache(maxsize=8)
 def _hand_bounds(gripper: Gripper) -> dict[str, Array]:
     """Per approach face, the hand boxes' corners in {O} for a grasp centre at the origin, closed.
 
