@@ -258,9 +258,8 @@ def _best(search: _Search, w: int, sigma_range: tuple[float, float] | None = Non
     if search.sizes[w] < MIN_WINDOW_POINTS or not np.isfinite(score[k, i, j]):
         return FaceFit(top, float("nan"), 0.0, 0.0)
     h = _model()[0]
-    return FaceFit(
-        float(top - WINDOW_IN + h[i]), float(SIGMAS[j]), float(search.spike[w, k, i, j]), float(search.plateau[w, k, i, j])
-    )
+    a, b = search.spike[w, k, i, j], search.plateau[w, k, i, j]
+    return FaceFit(float(top - WINDOW_IN + h[i]), float(SIGMAS[j]), float(a), float(b))
 
 
 def _windows(proj: Array) -> tuple[list[Array], list[float]]:

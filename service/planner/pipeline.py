@@ -148,8 +148,6 @@ def _grid_cells(face_plans: list[FacePlan], include_all: bool) -> tuple[GridCell
         centres = np.stack([0.5 * (xs[ci] + xs[ci + 1]), np.zeros(ci.shape[0]), 0.5 * (zs[cj] + zs[cj + 1])], axis=1)
         centres = transform_points(fp.faces.frame.transform(), centres)
         scores, occupied = fp.cell_scores[ci, cj], fp.occupied[ci, cj]
-        cells.extend(  # tolist: Python scalars in one pass, not one numpy conversion per field
-            GridCell(k, i, j, sc, oc, c)
-            for i, j, sc, oc, c in zip(ci.tolist(), cj.tolist(), scores.tolist(), occupied.tolist(), centres, strict=True)
-        )
+        fields = (ci.tolist(), cj.tolist(), scores.tolist(), occupied.tolist())  # Python scalars in one pass
+        cells.extend(GridCell(k, i, j, sc, oc, c) for i, j, sc, oc, c in zip(*fields, centres, strict=True))
     return tuple(cells)
