@@ -155,7 +155,7 @@ def _design_by_bin() -> Array:
     return np.ascontiguousarray(np.moveaxis(design, 2, 0).reshape(design.shape[2], -1))
 
 
-def _solve_subsets(solvers: Array, rhs: Array, yy: Array) -> tuple[Array, Array, Array, Array]:
+def _solve_subsets(solvers: Array, rhs: Array, yy: Array) -> tuple[Array, NDArray[np.bool_], Array, Array]:
     """Every subset's least-squares fit on its own columns: residuals, validity and ``(A, B)``.
 
     Subsets hold one or two columns, so each solve ``solvers @ rhs`` is a 2 x 2 or 1 x 1 product
@@ -376,8 +376,8 @@ def fit_faces(proj: Array, scale: float = 1.0) -> tuple[list[tuple[FaceFit, Face
         cumulative = np.cumsum(weights[order])
         noise = float(sigmas[order][int(np.searchsorted(cumulative, 0.5 * cumulative[-1]))])
         band = (noise / SIGMA_FACTOR, noise * SIGMA_FACTOR)
-        for w, fit in enumerate(free):
+        for index, fit in enumerate(free):
             if np.isfinite(fit.sigma) and not band[0] <= fit.sigma <= band[1]:
-                free[w] = _best(search, w, band)  # the same candidates, scored once
+                free[index] = _best(search, index, band)  # the same candidates, scored once
     out = [(_scaled(free[2 * k + 1], scale, -1.0), _scaled(free[2 * k], scale)) for k in range(proj.shape[1])]
     return out, None if noise is None else noise * scale
