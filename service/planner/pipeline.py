@@ -22,7 +22,7 @@ import time
 from collections.abc import Iterable
 from dataclasses import replace
 from functools import lru_cache
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -149,8 +149,8 @@ def _grid_cells(face_plans: list[FacePlan], include_all: bool) -> tuple[GridCell
         centres = np.stack([0.5 * (xs[ci] + xs[ci + 1]), np.zeros(ci.shape[0]), 0.5 * (zs[cj] + zs[cj + 1])], axis=1)
         centres = transform_points(fp.faces.frame.transform(), centres)
         scores, occupied = fp.cell_scores[ci, cj], fp.occupied[ci, cj]
-        rows: Iterable[tuple[int, int, float, bool, Array]] = zip(
-            ci.tolist(), cj.tolist(), scores.tolist(), occupied.tolist(), centres, strict=True
-        )
-        cells.extend(GridCell(k, i, j, sc, oc, c) for i, j, sc, oc, c in rows)  # tolist: Python scalars in one pass
+        # tolist: Python scalars in one pass, not one numpy conversion per field
+        fields = zip(ci.tolist(), cj.tolist(), scores.tolist(), occupied.tolist(), strict=True)
+        rows = cast(Iterable[tuple[int, int, float, bool]], fields)
+        cells.extend(GridCell(k, i, j, sc, oc, c) for (i, j, sc, oc), c in zip(rows, centres, strict=True))
     return tuple(cells)
