@@ -99,6 +99,15 @@ class Density(NamedTuple):
         return float(3.0 * self.voxel / np.sqrt(max(self.typical, 1.0)))
 
 
+def _median(values: NDArray[np.int64]) -> float:
+    """``np.median`` of a short integer array by one sort (faster than its partition here); 0 when empty."""
+    if values.size == 0:
+        return 0.0
+    ordered = np.sort(values)
+    n = ordered.shape[0]
+    return 0.5 * float(ordered[(n - 1) // 2] + ordered[n // 2])
+
+
 def neighbourhood_density(points: Array) -> Density:
     """Neighbourhood counts on the finest of :data:`DENSITY_VOXELS` that sees the cloud's surface.
 
@@ -120,7 +129,7 @@ def neighbourhood_density(points: Array) -> Density:
         voxel = max(voxel, float(np.prod(span) / DENSITY_MAX_CELLS) ** (1.0 / 3.0))
         counts, outside, index, shape = _neighbourhood_counts(points, lower, span, voxel)
         inner = counts[::stride][~outside[::stride]]
-        result = Density(counts, outside, voxel, float(np.median(inner)) if inner.size else 0.0, index, shape)
+        result = Density(counts, outside, voxel, _median(inner), index, shape)
         if result.typical >= DENSITY_TARGET:
             break
     return result

@@ -119,11 +119,11 @@ def _trimmed_areas(points_2d: NDArray[np.float64], angles: NDArray[np.float64]) 
     x, y = points_2d[:, 0][None, :], points_2d[:, 1][None, :]
     n = points_2d.shape[0]
     lo, hi = int(YAW_TRIM * (n - 1)), int(np.ceil((1.0 - YAW_TRIM) * (n - 1)))
-    spans = []
-    for proj in (x * c + y * s, y * c - x * s):  # (angles, n): one contiguous row per angle
-        part = np.partition(proj, (lo, hi), axis=1)
-        spans.append(part[:, hi] - part[:, lo])
-    return np.asarray(spans[0] * spans[1], dtype=np.float64)
+    # (2 angles, n): one contiguous row per angle and side; a full sort of such short rows is
+    # several times faster than a two-kth partition, and gives the same order statistics
+    ordered = np.sort(np.concatenate([x * c + y * s, y * c - x * s]), axis=1)
+    spans = ordered[:, hi] - ordered[:, lo]
+    return np.asarray(spans[: angles.shape[0]] * spans[angles.shape[0] :], dtype=np.float64)
 
 
 def robust_footprint_axes(points_2d: ArrayLike) -> NDArray[np.float64]:

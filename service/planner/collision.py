@@ -40,10 +40,7 @@ class OccupancyGrid:
         occupancy = np.bincount(flat, minlength=int(np.prod(shape))).astype(np.int32).reshape(shape)
         # integral[i, j, k] = points in voxels [0, i) x [0, j) x [0, k) (int32: a cloud has < 2^31 points)
         integral = np.zeros(tuple(c + 1 for c in shape), dtype=np.int32)
-        inner = integral[1:, 1:, 1:]
-        np.cumsum(occupancy, axis=0, out=inner)
-        np.cumsum(inner, axis=1, out=inner)
-        np.cumsum(inner, axis=2, out=inner)
+        integral[1:, 1:, 1:] = occupancy.cumsum(0, dtype=np.int32).cumsum(1, dtype=np.int32).cumsum(2, dtype=np.int32)
         self.integral = integral
 
     def count_in_boxes(self, lo: Array, hi: Array) -> NDArray[np.int64]:

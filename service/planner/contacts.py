@@ -77,8 +77,11 @@ def _outer_surface(
         ``(surface, measured)``, each shape (n_groups,); ``surface`` is NaN where not measured.
     """
     value = -outward  # ascending = outermost first
-    order = np.lexsort((value, group))
-    g, v = group[order], value[order]
+    # v lies in (-1, 0] m, so ``group * 4 + v`` sorts like (group, v): one float sort, several
+    # times faster than a lexsort of the two keys (and a search in it finds the layer's end below)
+    composite = group * 4.0 + value
+    order = np.argsort(composite)
+    g, v, composite = group[order], value[order], composite[order]
     ids = np.arange(n_groups)
     starts = np.searchsorted(g, ids, side="left")
     ends = np.searchsorted(g, ids, side="right")
@@ -88,8 +91,6 @@ def _outer_surface(
     if not measured.any():
         return surface, measured
     anchor = v[np.minimum(starts + np.floor(OUTER_FRACTION * np.maximum(counts - 1, 0)).astype(np.int64), len(v) - 1)]
-    # v lies in (-1, 0] m, so ``group * 4 + v`` sorts like (group, v) and a search finds the layer's end.
-    composite = g * 4.0 + v
     layer_end = np.searchsorted(composite, ids * 4.0 + anchor + band, side="right")
     layer_end = np.clip(layer_end, starts + 1, ends)
     lo = (starts + layer_end - 1) // 2
