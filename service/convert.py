@@ -17,7 +17,7 @@ from screwmetric.geometry.se3 import pose_from_matrix
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
-from service.planner.types import EnvContact, PlanOptions, PlanResult
+from service.planner.types import EnvContact, GridCells, PlanOptions, PlanResult
 from service.schemas import (
     CloudIn,
     ErrorOut,
@@ -167,6 +167,16 @@ def cloud_report_to_body(report: CloudReport) -> dict[str, Any]:
     }
 
 
+def _grid_to_body(grid: GridCells) -> list[dict[str, Any]]:
+    columns = zip(grid.faces.tolist(), grid.ci.tolist(), grid.cj.tolist(), grid.score.tolist(), strict=True)
+    return [
+        {"faces": faces, "ci": ci, "cj": cj, "score": score, "occupied": occupied, "center": center}
+        for (faces, ci, cj, score), occupied, center in zip(
+            columns, grid.occupied.tolist(), grid.center.tolist(), strict=True
+        )
+    ]
+
+
 def plan_result_to_body(result: PlanResult, frame_id: str, bbox_method: str = "gravity") -> dict[str, Any]:
     """The response body of a plan (DESIGN.md section 8) as plain JSON data, request frame.
 
@@ -216,17 +226,7 @@ def plan_result_to_body(result: PlanResult, frame_id: str, bbox_method: str = "g
             }
             for f in result.contact_faces
         ],
-        "grid": [
-            {
-                "faces": c.faces,
-                "ci": c.ci,
-                "cj": c.cj,
-                "score": c.score,
-                "occupied": c.occupied,
-                "center": c.center.tolist(),
-            }
-            for c in result.grid
-        ],
+        "grid": _grid_to_body(result.grid),
         "region": {"indices": result.region_indices.tolist(), "scores": result.region_scores.tolist()},
         "cloud": cloud_report_to_body(result.cloud),
         "poses": poses,

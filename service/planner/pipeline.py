@@ -19,10 +19,9 @@ Orchestration only; each step lives in its own module and is timed (``PlanResult
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
 from dataclasses import replace
 from functools import lru_cache
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +33,7 @@ from screwmetric.socp.fast import solve_batch
 from service.planner.faces import FacePlan, prepare, score_cells
 from service.planner.poses import rank_poses
 from service.planner.scoring import NetworkScorer, PairScorer, SocpScorer
-from service.planner.types import GraspPose, GridCell, PlanOptions, PlanResult
+from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult
 
 Array = NDArray[np.float64]
 
@@ -139,8 +138,8 @@ def _certify(poses: list[GraspPose], face_plans: list[FacePlan], opts: PlanOptio
     return out
 
 
-def _grid_cells(face_plans: list[FacePlan], include_all: bool) -> tuple[GridCell, ...]:
-    cells: list[GridCell] = []
+def _grid_cells(face_plans: list[FacePlan], include_all: bool) -> GridCells:
+    parts = []
     for k, fp in enumerate(face_plans):
         xs, zs = fp.grid.xs, fp.grid.zs
         ci, cj = np.meshgrid(np.arange(xs.shape[0] - 1), np.arange(zs.shape[0] - 1), indexing="ij")
@@ -148,9 +147,6 @@ def _grid_cells(face_plans: list[FacePlan], include_all: bool) -> tuple[GridCell
         ci, cj = ci[keep], cj[keep]
         centres = np.stack([0.5 * (xs[ci] + xs[ci + 1]), np.zeros(ci.shape[0]), 0.5 * (zs[cj] + zs[cj + 1])], axis=1)
         centres = transform_points(fp.faces.frame.transform(), centres)
-        scores, occupied = fp.cell_scores[ci, cj], fp.occupied[ci, cj]
-        # tolist: Python scalars in one pass, not one numpy conversion per field
-        fields = zip(ci.tolist(), cj.tolist(), scores.tolist(), occupied.tolist(), strict=True)
-        rows = cast(Iterable[tuple[int, int, float, bool]], fields)
-        cells.extend(GridCell(k, i, j, sc, oc, c) for (i, j, sc, oc), c in zip(rows, centres, strict=True))
-    return tuple(cells)
+        parts.append((np.full(ci.shape[0], k), ci, cj, fp.cell_scores[ci, cj], fp.occupied[ci, cj], centres))
+    faces, ci, cj, scores, occupied, centres = (np.concatenate(column) for column in zip(*parts, strict=True))
+    return GridCells(faces.astype(np.int64), ci.astype(np.int64), cj.astype(np.int64), scores, occupied, centres)

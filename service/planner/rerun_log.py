@@ -79,15 +79,11 @@ def write_plan_recording(
             f"world/faces/{faces.index}",
             rr.Boxes3D(centers=centres, half_sizes=[half, half], quaternions=[fq, fq], colors=[[80, 160, 255]]),
         )
-        cells = [c for c in result.grid if c.faces == faces.index and c.occupied]
-        if cells:
+        cells = (result.grid.faces == faces.index) & result.grid.occupied
+        if cells.any():
             rec.log(
                 f"world/grid/{faces.index}",
-                rr.Points3D(
-                    np.array([c.center for c in cells]),
-                    colors=score_colors(np.array([c.score for c in cells])),
-                    radii=0.003,
-                ),
+                rr.Points3D(result.grid.center[cells], colors=score_colors(result.grid.score[cells]), radii=0.003),
             )
     on_line = np.cross(screw.l, screw.m)  # the axis point nearest the origin
     foot = on_line + ((box.center - on_line) @ screw.l) * screw.l  # ... and nearest the box centre

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -154,6 +155,51 @@ class GridCell:
 
 
 @dataclass(frozen=True)
+class GridCells:
+    """The cells of a plan's face grids as arrays, one row per cell (a :class:`GridCell` per row).
+
+    Hundreds of cells come with every plan; arrays build and convert in a few operations where one
+    object per cell costs a microsecond each. Iterating yields :class:`GridCell` rows.
+
+    Attributes:
+        faces: Index into ``PlanResult.contact_faces``, shape (M,).
+        ci: Cell index along the face's x, shape (M,).
+        cj: Cell index along z, shape (M,).
+        score: Mean of the 4 corners' normalised scores, shape (M,).
+        occupied: Whether any cloud point projects into the cell, shape (M,).
+        center: Cell centres midway between the faces, request frame, metres, shape (M, 3).
+    """
+
+    faces: NDArray[np.int64]
+    ci: NDArray[np.int64]
+    cj: NDArray[np.int64]
+    score: Array
+    occupied: NDArray[np.bool_]
+    center: Array
+
+    @classmethod
+    def of(cls, cells: Iterable[GridCell]) -> GridCells:
+        """The arrays of some cells."""
+        rows = list(cells)
+        return cls(
+            np.array([c.faces for c in rows], dtype=np.int64),
+            np.array([c.ci for c in rows], dtype=np.int64),
+            np.array([c.cj for c in rows], dtype=np.int64),
+            np.array([c.score for c in rows], dtype=np.float64),
+            np.array([c.occupied for c in rows], dtype=bool),
+            np.array([c.center for c in rows], dtype=np.float64).reshape(-1, 3),
+        )
+
+    def __len__(self) -> int:
+        return int(self.faces.shape[0])
+
+    def __iter__(self) -> Iterator[GridCell]:
+        rows = zip(self.faces.tolist(), self.ci.tolist(), self.cj.tolist(), self.score.tolist(), strict=True)
+        for (faces, ci, cj, score), occupied, center in zip(rows, self.occupied.tolist(), self.center, strict=True):
+            yield GridCell(faces, ci, cj, score, occupied, center)
+
+
+@dataclass(frozen=True)
 class GraspPose:
     """A ranked end-effector pose, in the request frame.
 
@@ -208,7 +254,7 @@ class PlanResult:
     bounding_box: OrientedBox
     object_frame: Array
     contact_faces: tuple[ContactFaces, ...]
-    grid: tuple[GridCell, ...]
+    grid: GridCells
     region_indices: NDArray[np.int64]
     region_scores: Array
     point_scores: Array

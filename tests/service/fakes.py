@@ -8,7 +8,7 @@ from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.obb import OrientedBox
 from screwmetric.geometry.segmentation import SupportPlane
 from service.planner.gripper import PANDA
-from service.planner.types import ContactFaces, GraspPose, GridCell, PlanResult
+from service.planner.types import ContactFaces, GraspPose, GridCell, GridCells, PlanResult
 
 #: A scene crop's report: outliers, a support plane and another cluster removed.
 SCENE_REPORT = CloudReport(
@@ -50,7 +50,7 @@ def plan_result(cloud: CloudReport = SCENE_REPORT) -> PlanResult:
         bounding_box=box,
         object_frame=box.transform(),
         contact_faces=(ContactFaces(index=0, frame=box, width=0.06, grid_shape=(17, 22)),),
-        grid=(GridCell(faces=0, ci=3, cj=4, score=0.9, occupied=True, center=np.array([0.5, 0.1, 0.2])),),
+        grid=GridCells.of([GridCell(faces=0, ci=3, cj=4, score=0.9, occupied=True, center=np.array([0.5, 0.1, 0.2]))]),
         region_indices=np.array([1, 2, 3], dtype=np.int64),
         region_scores=np.array([0.9, 0.8, 0.75]),
         point_scores=np.full(cloud.received, -np.inf),
