@@ -179,12 +179,15 @@ def detached_pieces(density: Density, keep: NDArray[np.bool_]) -> NDArray[np.boo
     occupied[index] = True
     occupied = occupied.reshape(density.grid_shape)
     # label only the occupied voxels' bounding block (the grid's margins are empty): same labels
-    cells = np.unravel_index(index, density.grid_shape)
-    block = tuple(slice(int(c.min()), int(c.max()) + 1) for c in cells)
-    labels, count = label(occupied[block], structure=np.ones((3, 3, 3), dtype=bool))
+    block = []
+    for axis in range(3):
+        spans = np.flatnonzero(occupied.any(axis=tuple(a for a in range(3) if a != axis)))
+        block.append(slice(int(spans[0]), int(spans[-1]) + 1))
+    labels = np.zeros(density.grid_shape, dtype=np.int32)
+    count = int(label(occupied[tuple(block)], structure=np.ones((3, 3, 3), dtype=bool), output=labels[tuple(block)]))
     if count <= 1:
         return out
-    point_labels = labels[tuple(c - b.start for c, b in zip(cells, block, strict=True))]
+    point_labels = labels.reshape(-1)[index]
     sizes = np.bincount(point_labels, minlength=count + 1)
     out[keep] = sizes[point_labels] < COMPONENT_FRACTION * sizes[1:].max()
     return out

@@ -211,11 +211,9 @@ class SurfaceEnvelope:
         cx = np.clip(((0.5 * (x_lo + x_hi) - self.lower[0]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[0] - 1)
         cz = np.clip(((0.5 * (z_lo + z_hi) - self.lower[1]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[1] - 1)
         key = (nx, nz)
-        if key not in self._filtered:
-            self._filtered[key] = (
-                maximum_filter(self.plus, size=(nx, nz), mode="constant", cval=-np.inf),
-                maximum_filter(self.minus, size=(nx, nz), mode="constant", cval=-np.inf),
-            )
+        if key not in self._filtered:  # both sides in one filter call: (2, x, z), nothing across sides
+            both = maximum_filter(np.stack([self.plus, self.minus]), size=(1, nx, nz), mode="constant", cval=-np.inf)
+            self._filtered[key] = (both[0], both[1])
         plus, minus = self._filtered[key]
         return np.asarray(np.maximum(plus[cx, cz] - y_centre, minus[cx, cz] + y_centre), dtype=np.float64)
 

@@ -205,9 +205,10 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
         key=lambda ia: (-score[ia[0]], faces[ia[1]] != "+z", near[ia[0]]),
     )
     poses: list[GraspPose] = []
+    to_requests = [fp.faces.frame.transform() for fp in face_plans]  # T_request,O per face pair
     for i, a in order[: opts.max_poses]:
         k, face, c = int(k_of[i]), faces[a], centre[i]
-        to_request = face_plans[k].faces.frame.transform()
+        to_request = to_requests[k]
         matrix = to_request @ make_transform(TCP_ROTATIONS[face], c)
         approach = matrix[:3, 2].copy()
         pregrasp = matrix.copy()
