@@ -229,13 +229,22 @@ def contacts_and_slopes(
 ) -> tuple[CellContacts, Array]:
     """The cells' contacts and how steeply the measured surface leans against the jaw plane there.
 
-    One measurement (:func:`cell_contacts`) of the cells and their neighbours gives both. A
-    finger pad presses along ``y``; it holds where the surface's normal lies inside its friction
-    cone, i.e. where the surface is within ``atan(mu)`` of parallel to the pad. The slope of a side
-    at cell ``(i, j)`` is the largest of ``|dy/dx|`` and ``|dy/dz|`` by central differences of the
-    measured contacts of the neighbouring cells (one-sided at an edge; 0 where no neighbour is
-    measured). On a can of radius ``r`` it is ``x / sqrt(r^2 - x^2)``: past 0.3 (a Panda finger's
-    friction) 10 mm off the axis of a 7 cm can.
+    One measurement (:func:`cell_contacts`) of the cells' rows and their neighbours above and
+    below gives both. A finger pad presses along ``y``; it holds where the surface's normal lies
+    inside its friction cone, i.e. where the surface is within ``atan(mu)`` of parallel to the pad.
+
+    * The slope of a side at cell ``(i, j)`` is the largest of ``|dy/dx|`` and ``|dy/dz|`` by
+      central differences of the measured contacts of the neighbouring cells (one-sided at an
+      edge; 0 where no neighbour is measured). On a can of radius ``r`` it is
+      ``x / sqrt(r^2 - x^2)``: past 0.3 (a Panda finger's friction) 10 mm off the axis of a 7 cm
+      can.
+    * Across the face (along x) a body's section is convex (a box's, a can's, a bottle's): its
+      surface leans more and more from its crest outwards. So along each row the slope of a side
+      is at least twice the steepest secant from the row's crest (the measured cell nearest the
+      box's mid-plane ``x = 0``) to a cell between (twice: a circle's tangent at ``x`` leans twice
+      its secant from the crest). A depth camera sees a can's flank edge-on, and there its few
+      points (flying pixels at the silhouette, mixed with the background) can pass for a flat
+      face; the cells between it and the crest, seen face-on, say how steep the flank is.
 
     Args:
         local: The cloud in {O}, shape (N, 3), metres.
@@ -254,29 +263,55 @@ def contacts_and_slopes(
     if m == 0:
         return cell_contacts(local, point_cells, cells, xs, zs, half_extents, noise), np.zeros((0, 2))
     n_x, n_z = xs.shape[0] - 1, zs.shape[0] - 1
-    steps = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]])
-    around = (cells[:, None, :] + steps[None, :, :]).reshape(-1, 2)
-    inside = (around[:, 0] >= 0) & (around[:, 0] < n_x) & (around[:, 1] >= 0) & (around[:, 1] < n_z)
-    query = np.vstack([cells, around[inside]])
-    flat_unique, inverse = np.unique(query[:, 0] * n_z + query[:, 1], return_inverse=True)  # 1-D: fast
-    unique = np.stack([flat_unique // n_z, flat_unique % n_z], axis=1)
-    measured = cell_contacts(local, point_cells, unique, xs, zs, half_extents, noise)
-    inverse = inverse.reshape(-1)
-    y = np.full((query.shape[0], 2), np.nan)
-    ok = measured.measured[inverse]
-    y[ok] = measured.contacts[inverse, :, 1][ok]
-    centre = y[:m]
-    neighbours = np.full((m * 4, 2), np.nan)
-    neighbours[inside] = y[m:]
-    neighbours = neighbours.reshape(m, 4, 2)
-    pitch = np.array([xs[1] - xs[0], xs[1] - xs[0], zs[1] - zs[0], zs[1] - zs[0]])
-    slopes = np.zeros((m, 2))
-    for axis, (lo, hi) in enumerate(((0, 1), (2, 3))):
-        a, b = neighbours[:, lo], neighbours[:, hi]
-        central = (b - a) / (2.0 * pitch[2 * axis])
-        forward = (b - centre) / pitch[2 * axis]
-        backward = (centre - a) / pitch[2 * axis]
+    rows = np.unique(cells[:, 1])
+    near_rows = np.unique(np.concatenate([rows - 1, rows, rows + 1]))
+    near_rows = near_rows[(near_rows >= 0) & (near_rows < n_z)]
+    # Every cell of those rows: the x neighbours and each row's crest; the rows above and below
+    # give the z neighbours.
+    ci, cj = np.meshgrid(np.arange(n_x), near_rows, indexing="ij")
+    query = np.stack([ci.reshape(-1), cj.reshape(-1)], axis=1)
+    measured = cell_contacts(local, point_cells, query, xs, zs, half_extents, noise)
+    # y of each side on a dense (x, z) grid, NaN where not measured; one cell of NaN padding
+    y = np.full((n_x + 2, n_z + 2, 2), np.nan)
+    seen = measured.measured
+    yq = np.where(seen, measured.contacts[:, :, 1], np.nan)
+    y[query[:, 0] + 1, query[:, 1] + 1] = yq
+    pitch_x, pitch_z = float(xs[1] - xs[0]), float(zs[1] - zs[0])
+
+    def lean(centre: Array, before: Array, after: Array, pitch: float) -> Array:
+        central = (after - before) / (2.0 * pitch)
+        forward = (after - centre) / pitch
+        backward = (centre - before) / pitch
         slope = np.where(np.isfinite(central), central, np.where(np.isfinite(forward), forward, backward))
-        slopes = np.maximum(slopes, np.nan_to_num(np.abs(slope), nan=0.0))
-    own = inverse[:m]
-    return CellContacts(measured.contacts[own], measured.measured[own]), slopes
+        return np.asarray(np.nan_to_num(np.abs(slope), nan=0.0), dtype=np.float64)
+
+    grid_rows = near_rows + 1
+    inner = y[1:-1][:, grid_rows]  # (n_x, R, 2)
+    along_x = lean(inner, y[:-2][:, grid_rows], y[2:][:, grid_rows], pitch_x)  # (n_x, R, 2)
+    # Convexity: the crest is the measured cell nearest the box's mid-plane x = 0 (a box is flat, a
+    # body of revolution standing in it is highest there; the outermost contact is no guide: flying
+    # pixels at a flank reach past the surface). Outwards from it a convex section's tangent leans
+    # at least as much as its secant from the crest, and a circle's (a can's) twice as much:
+    # ``y = sqrt(r^2 - x^2)`` drops ``r - y ~ x^2 / 2r`` by ``x``, a secant of ``x / 2r`` where the
+    # tangent is ``x / r``. So a cell leans at least twice the secant from the crest to any cell
+    # between, the largest of them (a cell that rises past the crest is noise, or a stray).
+    outward = np.abs(inner)
+    centres = 0.5 * (xs[:-1] + xs[1:])
+    crest = np.argmin(np.where(np.isfinite(outward), np.abs(centres)[:, None, None], np.inf), axis=0)  # (R, 2)
+    has = np.asarray(np.isfinite(outward).any(axis=0))  # (R, 2)
+    top = np.take_along_axis(outward, crest[None], axis=0)  # (1, R, 2)
+    span = np.abs(centres[:, None, None] - centres[crest][None])  # (n_x, R, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        secant = np.where(span > 0.0, 2.0 * (top - outward) / np.where(span > 0.0, span, 1.0), 0.0)
+    secant = np.where(np.isfinite(secant) & has[None], np.maximum(secant, 0.0), 0.0)
+    column = np.arange(n_x)[:, None, None]
+    right = np.where(column >= crest[None], secant, 0.0)
+    left = np.where(column <= crest[None], secant, 0.0)
+    convex = np.maximum(np.maximum.accumulate(right, axis=0), np.maximum.accumulate(left[::-1], axis=0)[::-1])
+    propagated = np.maximum(along_x, convex)
+    row_of = np.searchsorted(near_rows, cells[:, 1])
+    i, j = cells[:, 0], cells[:, 1] + 1
+    along_z = lean(y[i + 1, j], y[i + 1, j - 1], y[i + 1, j + 1], pitch_z)  # (M, 2)
+    slopes = np.maximum(propagated[cells[:, 0], row_of], along_z)
+    index = cells[:, 0] * near_rows.shape[0] + row_of  # row in ``query`` (meshgrid order: x major)
+    return CellContacts(measured.contacts[index], measured.measured[index]), slopes

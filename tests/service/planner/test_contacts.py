@@ -104,3 +104,35 @@ def test_a_flat_noisy_face_does_not_lean():
     cells = np.argwhere(np.ones((len(grid.xs) - 1, len(grid.zs) - 1), dtype=bool))
     _, slopes = contacts_and_slopes(local, project(local, grid), cells, grid.xs, grid.zs, half, noise=0.001)
     assert np.quantile(slopes[:, 0], 0.99) < 0.15
+
+
+def test_a_cans_flank_seen_edge_on_still_leans():
+    """A can seen from one side, its flanks lost to holes and flying pixels that pass for a flat far side.
+
+    The oracle is the circle: its tangent at ``x`` leans ``x / sqrt(r^2 - x^2)``, past a Panda
+    pad's friction (0.3) 10 and 20 mm off the axis of a 26 mm can. The flying pixels spread in
+    depth behind the silhouette (between the can's edge and the background), so the far side's
+    cells near the flanks look measured and flat; the convex section says otherwise.
+    """
+    rng = np.random.default_rng(4)
+    r, n = 0.026, 8000
+    x = rng.uniform(-0.016, 0.016, n)  # the near side, seen face-on; its grazing flanks are holes
+    near = np.column_stack([x, -np.sqrt(r**2 - x**2), rng.uniform(-0.1, 0.1, n)])
+    m = 3000
+    flank = rng.choice([-1.0, 1.0], m) * rng.uniform(0.016, r, m)
+    flying = np.column_stack([flank, rng.uniform(0.6 * r, r + 0.002, m), rng.uniform(-0.1, 0.1, m)])
+    local = np.vstack([near, flying]) + rng.normal(0.0, 0.0005, (n + m, 3))
+    half = np.array([r, r, 0.1])
+    grid = face_grid(2 * half, 0.01)
+    row = 10
+    cells = np.array([[i, row] for i in range(len(grid.xs) - 1)])
+    own, slopes = contacts_and_slopes(local, project(local, grid), cells, grid.xs, grid.zs, half, noise=0.0005)
+    centre = 0.5 * (grid.xs[cells[:, 0]] + grid.xs[cells[:, 0] + 1])
+    tangent = np.abs(centre) / np.sqrt(r**2 - np.minimum(centre**2, (0.95 * r) ** 2))
+    off_axis = np.abs(centre) >= 0.009
+    assert np.all(tangent[off_axis] > 0.3)  # the oracle: none of these is antipodal within the cone
+    assert np.all(slopes[off_axis].max(axis=1) > 0.3)
+    assert np.all(slopes[~off_axis].max(axis=1) < 0.2)
+    # the far side near the flanks is 'measured' from flying pixels: the reason the rule is needed
+    flat_far = own.measured[off_axis, 1] & (np.abs(own.contacts[off_axis, 1, 1]) > 0.02)
+    assert flat_far.any()
