@@ -3,12 +3,12 @@
 For one cloud, screw and environment: the pipeline's grid is scored twice, by the network (I_a)
 and by the SOCP (I_c). The top ``k`` occupied cells of I_a and the top ``m`` of I_c are solved
 with the SOCP at their contact pairs on the measured surface (:mod:`service.planner.contacts`;
-nominal parameters); the ``m + k`` etas are min-max
-normalised (an infeasible pair takes the worst feasible eta) and **FGE** is the best normalised
-value among the ``k``. **FGE@1** is the eta of the network's single top cell, min-max normalised
-over *all* occupied cells. The same two scores are given for a random ranking (averaged over many
-seeded draws) and for the task-agnostic grasp nearest the box centre. A trial whose occupied
-pairs are all infeasible has no FGE (``None``).
+nominal parameters); the ``m + k`` etas are min-max normalised (an infeasible pair takes the worst
+feasible eta; a range within the solver's tolerance is a tie, every pair at 1) and **FGE** is the
+best normalised value among the ``k``. **FGE@1** is the eta of the network's single top cell,
+min-max normalised over *all* occupied cells. The same two scores are given for a random ranking
+(averaged over many seeded draws) and for the task-agnostic grasp nearest the box centre. A trial
+whose occupied pairs are all infeasible has no FGE (``None``).
 """
 
 from __future__ import annotations
@@ -25,14 +25,23 @@ from screwmetric.socp.fast import solve_batch
 from service.planner.contacts import cell_contacts
 from service.planner.faces import prepare, score_cells
 from service.planner.pipeline import network_scorer
-from service.planner.scoring import PairScorer, SocpScorer
+from service.planner.scoring import PairScorer, SocpScorer, fill_infeasible, min_max
 from service.planner.types import PlanOptions
 
 Array = NDArray[np.float64]
 
 
-#: Etas are compared to this many decimals (N m): the conic solver's tolerance is 1e-8.
+#: Solver tolerance on eta, N m. Clarabel stops at a duality gap and residuals of 1e-8 (its
+#: defaults, which both SOCP paths use: docs/socp.md), and the fast path agrees with the cvxpy
+#: reference to 7.7e-11 N m over 200 random instances (``screwgrasp bench socp --n 200``): two
+#: etas closer than this are one value as far as the solver can tell.
+ETA_TOLERANCE = 1e-8
+#: Etas are rounded to this many decimals (N m), one step of ``ETA_TOLERANCE``.
 ETA_DIGITS = 8
+#: A range of rounded etas up to this is a tie (every compared pair normalises to 1). Two etas
+#: within ``ETA_TOLERANCE`` of each other can round one step apart, and the difference of two
+#: rounded values carries float error of about 1e-17, so the bound sits half a step above one step.
+ETA_TIE = 1.5 * ETA_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -74,11 +83,6 @@ class FgeResult:
         out = asdict(self)
         out["baselines"] = {name: asdict(b) for name, b in self.baselines.items()}
         return out
-
-
-def _normalise(values: Array) -> Array:
-    lo, hi = float(values.min()), float(values.max())
-    return (values - lo) / (hi - lo) if hi - lo > 1e-12 else np.ones_like(values)
 
 
 def fge_trial(
@@ -138,27 +142,70 @@ def fge_trial(
         etas.append(result.eta)
         feasible.append(result.feasible)
         dist.append(np.hypot(cx, cz))
+    return fge_scores(
+        np.concatenate(etas),
+        np.concatenate(feasible),
+        np.concatenate(net_s),
+        np.concatenate(socp_s),
+        np.concatenate(dist),
+        k=k,
+        m=m,
+        random_draws=random_draws,
+        seed=seed,
+    )
+
+
+def fge_scores(
+    eta: Array,
+    feasible: NDArray[np.bool_],
+    network_score: Array,
+    socp_score: Array,
+    centre_distance: Array,
+    *,
+    k: int,
+    m: int,
+    random_draws: int = 1000,
+    seed: int = 0,
+) -> FgeResult:
+    """FGE, FGE@1 and both baselines from the occupied cells' SOCP etas and rankings.
+
+    Args:
+        eta: SOCP eta of each occupied cell's contact pair, shape (N,), N m (any value where
+            infeasible).
+        feasible: Whether that SOCP is feasible, shape (N,).
+        network_score: The network's cell score (ranking I_a), shape (N,), in [0, 1].
+        socp_score: The SOCP's cell score (ranking I_c), shape (N,).
+        centre_distance: Distance of the cell's contact from the face centre, shape (N,), metres.
+        k: Network cells compared.
+        m: SOCP cells compared.
+        random_draws: Draws averaged for the random baseline.
+        seed: Seed of the random baseline.
+
+    Returns:
+        The scores. Etas are compared to ``ETA_TOLERANCE``: a range of compared etas within it is a
+        tie, so every pair compared scores 1 (FGE = 1), not solver noise stretched over [0, 1].
+    """
     # Rankings and ranges see values to solver tolerance only: the solver's answers reproduce to
     # about 1e-12 between histories, the network's to float32 noise between thread counts, and
     # a near-tie broken by that noise must not change a trial's FGE between two processes.
-    net_a, socp_a = np.round(np.concatenate(net_s), 6), np.round(np.concatenate(socp_s), 8)
-    eta = np.round(np.concatenate(etas), ETA_DIGITS)
-    ok, centre_dist = np.concatenate(feasible), np.concatenate(dist)
+    net_a, socp_a = np.round(network_score, 6), np.round(socp_score, 8)
+    eta = np.round(eta, ETA_DIGITS)
+    ok = np.asarray(feasible, dtype=bool)
     n = eta.shape[0]
     baselines_none = {"random": BaselineScores(None, None), "centre": BaselineScores(None, None)}
     if not ok.any():
         return FgeResult(None, None, k, m, n, n, None, None, baselines_none)
 
-    filled = np.where(ok, eta, eta[ok].min())
-    all_norm = _normalise(filled)
+    filled = fill_infeasible(eta, ok)
+    all_norm = min_max(filled, ETA_TIE)
     top_m = np.argsort(-socp_a, kind="stable")[:m]
 
     def fge_of(top_k: NDArray[np.int64]) -> float:
-        values = _normalise(filled[np.concatenate([top_k, top_m])])
+        values = min_max(filled[np.concatenate([top_k, top_m])], ETA_TIE)
         return float(values[: top_k.shape[0]].max())
 
     order_net = np.argsort(-net_a, kind="stable")
-    order_centre = np.argsort(centre_dist, kind="stable")
+    order_centre = np.argsort(centre_distance, kind="stable")
     rng = np.random.default_rng(seed)
     draws = [rng.permutation(n) for _ in range(random_draws)]
     random_scores = BaselineScores(
