@@ -2,34 +2,24 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-
-def rankdata(values: ArrayLike) -> NDArray[np.float64]:
-    """Ranks 1..n with ties given their average rank (as ``scipy.stats.rankdata``), shape (n,)."""
-    v = np.asarray(values, dtype=np.float64)
-    order = np.argsort(v, kind="mergesort")
-    sorted_v = v[order]
-    ranks = np.empty(v.shape[0])
-    ranks[order] = np.arange(1, v.shape[0] + 1)
-    # Average the ranks of tied runs.
-    _, start, counts = np.unique(sorted_v, return_index=True, return_counts=True)
-    for s, c in zip(start, counts, strict=True):
-        if c > 1:
-            ranks[order[s : s + c]] = s + (c + 1) / 2.0
-    return ranks
+from scipy import stats
 
 
 def spearman(a: ArrayLike, b: ArrayLike) -> float:
-    """Spearman rank correlation of two equal-length vectors (NaN when either is constant)."""
-    ra, rb = rankdata(a), rankdata(b)
-    ra -= ra.mean()
-    rb -= rb.mean()
-    denom = float(np.sqrt((ra * ra).sum() * (rb * rb).sum()))
-    return float((ra * rb).sum() / denom) if denom > 0 else float("nan")
+    """Spearman rank correlation of two equal-length vectors, shape (n,) each.
+
+    ``scipy.stats.spearmanr``: ties take their average rank; NaN (without a warning) when either
+    vector is constant.
+    """
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", stats.ConstantInputWarning)
+        return float(stats.spearmanr(x, y).statistic)
 
 
 def top_k_fraction(labels: ArrayLike, scores: ArrayLike, k: int = 10) -> float:

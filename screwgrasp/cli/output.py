@@ -11,7 +11,7 @@ import orjson
 import pydantic
 import typer
 
-from screwmetric.errors import ScrewGraspError
+from screwmetric.errors import RequestError, ScrewGraspError
 
 
 def print_json(payload: Any) -> None:
@@ -52,22 +52,12 @@ def _report(exc: ScrewGraspError, as_json: bool) -> None:
     else:
         where = f" [{exc.field}]" if exc.field else ""
         typer.echo(f"error ({exc.code}){where}: {exc.message}", err=True)
-    raise typer.Exit(code=2 if exc.http_status < 500 else 1)
+    raise typer.Exit(code=2 if isinstance(exc, RequestError) else 1)
 
 
 def progress_bar(total: int, description: str) -> tuple[Callable[[int], None], Callable[[], None]]:
-    """A rich progress bar on stderr: returns ``(advance, close)``."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    """A progress bar on stderr (tqdm, as the library's jobs use), gone when closed: ``(advance, close)``."""
+    from tqdm import tqdm
 
-    progress = Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    )
-    task = progress.add_task(description, total=total)
-    progress.start()
-    return (lambda k: progress.advance(task, k)), progress.stop
+    bar = tqdm(total=total, desc=description, leave=False)
+    return bar.update, bar.close

@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 from screwmetric.errors import InvalidTransformError
 
@@ -142,21 +143,15 @@ def rotation_from_quaternion(quaternion_xyzw: ArrayLike) -> Matrix:
         raise InvalidTransformError(
             f"quaternion_xyzw must be unit (norm {norm:.6g}); normalise it first", field="quaternion_xyzw"
         )
-    x, y, z, w = q / norm
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return np.asarray(Rotation.from_quat(q / norm).as_matrix(), dtype=np.float64)
 
 
 def quaternion_from_rotation(rotation: ArrayLike, *, validate: bool = True) -> Vector:
     """Unit quaternion ``(x, y, z, w)`` with ``w >= 0`` of a rotation matrix.
 
-    Uses Shepperd's method (branch on the largest of trace and diagonal), which is accurate for
-    every rotation, 180-degree turns included.
+    ``scipy.spatial.transform.Rotation`` (its branch on the largest of trace and diagonal is
+    accurate for every rotation, 180-degree turns included) in its canonical form: ``w >= 0``, and
+    for a half turn (``w = 0``) the first non-zero component positive.
 
     Args:
         rotation: Shape (3, 3), a proper rotation.
@@ -164,26 +159,14 @@ def quaternion_from_rotation(rotation: ArrayLike, *, validate: bool = True) -> V
 
     Returns:
         Shape (4,).
+
+    Raises:
+        InvalidTransformError: ``validate`` and ``rotation`` is not a proper rotation.
     """
     r = validate_rotation(rotation) if validate else np.asarray(rotation, dtype=np.float64)
-    trace = float(np.trace(r))
-    diag = np.diag(r)
-    k = int(np.argmax([trace, *diag]))
-    if k == 0:
-        s = 2.0 * np.sqrt(1.0 + trace)
-        q = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s]
-    elif k == 1:
-        s = 2.0 * np.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-        q = [0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s]
-    elif k == 2:
-        s = 2.0 * np.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-        q = [(r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s]
-    else:
-        s = 2.0 * np.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-        q = [(r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s]
-    quat = np.asarray(q, dtype=np.float64)
-    quat /= np.linalg.norm(quat)
-    return -quat if quat[3] < 0.0 else quat
+    # Validated or built as a rotation: scipy's orthogonalisation of the input is not needed.
+    quat = Rotation.from_matrix(r, assume_valid=True).as_quat(canonical=True)
+    return np.asarray(quat, dtype=np.float64)
 
 
 def matrix_from_pose(position: ArrayLike, quaternion_xyzw: ArrayLike) -> Matrix:

@@ -1,16 +1,17 @@
 import numpy as np
 import pytest
-from scipy import stats
 
-from models.metrics import group_metrics, rankdata, spearman, top_k_fraction
+from models.metrics import group_metrics, spearman, top_k_fraction
 
 
-def test_rankdata_and_spearman_match_scipy(rng):
-    for _ in range(20):
-        a = rng.integers(0, 5, 30).astype(float)  # with ties
-        b = rng.normal(size=30)
-        np.testing.assert_allclose(rankdata(a), stats.rankdata(a))
-        assert spearman(a, b) == pytest.approx(stats.spearmanr(a, b).statistic, abs=1e-12)
+def test_spearman_hand_worked_with_ties():
+    # a = [1, 2, 2, 3] ranks [1, 2.5, 2.5, 4] (the tie takes the average rank), b ranks [1, 3, 2, 4];
+    # deviations from the mean rank 2.5: [-1.5, 0, 0, 1.5] and [-1.5, 0.5, -0.5, 1.5], so
+    # rho = 4.5 / sqrt(4.5 * 5) = 3 / sqrt(10).
+    assert spearman([1, 2, 2, 3], [10, 30, 20, 40]) == pytest.approx(3 / np.sqrt(10), abs=1e-12)
+    # Ties on both sides: a ranks [1.5, 1.5, 3, 4], b ranks [1, 2.5, 2.5, 4]; deviations
+    # [-1, -1, 0.5, 1.5] and [-1.5, 0, 0, 1.5]: rho = 3.75 / sqrt(4.5 * 4.5) = 5 / 6.
+    assert spearman([0, 0, 1, 2], [5, 7, 7, 9]) == pytest.approx(5 / 6, abs=1e-12)
 
 
 def test_spearman_extremes():
