@@ -2,6 +2,7 @@ import numpy as np
 import torch
 
 from models.network import MetricNet, NetworkConfig, fuse_for_inference
+from tests.models.numpy_net import numpy_scores
 
 
 def trained_ish_net(seed=0):
@@ -15,11 +16,14 @@ def trained_ish_net(seed=0):
     return net.eval()
 
 
-def test_output_shape_and_range():
+def test_forward_pass_matches_the_numpy_reading_of_its_equations():
+    # Inputs spread wide enough that the ReLUs and the skips matter (scores 0.47 to 0.80).
     net = trained_ish_net()
-    out = net(torch.randn(100, 12))
+    x = torch.randn(100, 12) * 0.2
+    out = net(x)
     assert out.shape == (100,)
-    assert torch.all((out >= 0) & (out <= 1))
+    state = {k: v.numpy() for k, v in net.state_dict().items()}
+    np.testing.assert_allclose(out.detach().numpy(), numpy_scores(state, x.numpy()), atol=2e-6)
 
 
 def test_eight_hidden_layers_with_batchnorm_and_skips():

@@ -1,12 +1,13 @@
-"""The shipped weights: cards, checksums, golden outputs, refusal of tampered files."""
+"""The shipped weights: cards, checksums, scores against independent oracles, refusal of tampered files."""
 
-import json
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
+from safetensors.numpy import load_file
 
+from models.features import pair_features
+from models.metrics import spearman
 from models.registry import (
     DEFAULT_MODEL,
     WEIGHTS_DIR,
@@ -17,8 +18,10 @@ from models.registry import (
     load_model,
 )
 from models.train import file_sha256
-
-GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden_network.json"
+from screwmetric.geometry.screw import screw_from_axis_point
+from screwmetric.socp import MetricParams
+from screwmetric.socp.fast import solve_batch
+from tests.models.numpy_net import numpy_scores
 
 
 def test_both_families_are_shipped_with_cards():
@@ -33,23 +36,45 @@ def test_both_families_are_shipped_with_cards():
     assert load_card("v2")["families"] == ["v1", "v2"]
 
 
-def test_shipped_weights_reproduce_the_golden_outputs():
-    golden = json.loads(GOLDEN.read_text())
-    features = np.asarray(golden["features"], dtype=np.float32)
-    for name, expected in golden["outputs"].items():
-        model = load_model(name)
-        assert model.card["sha256"] == golden["sha256"][name]
-        np.testing.assert_allclose(model.score(features), expected, atol=1e-5)
+@pytest.mark.parametrize("name", ["v1", "v2"])
+def test_shipped_scores_are_the_weights_through_the_documented_equations(name):
+    # The served module folds BatchNorm into the linear layers; the numpy reading of the equations
+    # takes the safetensors file as it is on disk.
+    model = load_model(name)
+    x = np.random.default_rng(0).uniform(-0.1, 0.1, (500, 12)).astype(np.float32)
+    x[:, 6:9] /= np.linalg.norm(x[:, 6:9], axis=1, keepdims=True)  # a unit direction l, like a screw
+    state = load_file(WEIGHTS_DIR / name / "model.safetensors")
+    config = model.card["network"]
+    expected = numpy_scores(state, x, config["depth"], config["skip_every"])
+    np.testing.assert_allclose(model.score(x), expected, atol=1e-5)
 
 
-def test_scores_are_deterministic_and_in_range():
+@pytest.mark.parametrize("name", ["v1", "v2"])
+def test_shipped_weights_rank_a_pivot_grid_like_the_socp(name):
+    # The paper's family: a 10 x 6 x 20 cm box pivoting about its bottom edge at x = +5 cm (table
+    # contacts at the edge's ends), the screw along the edge in the direction that lifts the centre
+    # of mass, contacts on the +/-y faces. The SOCP is the oracle: eta grows away from the edge.
+    dx, dy, dz = 0.1, 0.06, 0.2
+    x, z = np.meshgrid(np.linspace(-0.045, 0.045, 7), np.linspace(-0.09, 0.09, 9), indexing="ij")
+    c1 = np.stack([x.ravel(), np.full(x.size, -dy / 2), z.ravel()], axis=1)
+    contacts = np.stack([c1, c1 * [1, -1, 1]], axis=1)
+    normals = np.broadcast_to(np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]), contacts.shape)
+    env = np.array([[dx / 2, -dy / 2, -dz / 2], [dx / 2, dy / 2, -dz / 2]])
+    screw = screw_from_axis_point([0.0, 1.0, 0.0], [dx / 2, 0.0, -dz / 2])
+    socp = solve_batch(contacts, normals, screw.l, env, np.tile([0.0, 0.0, 1.0], (2, 1)), MetricParams())
+    assert socp.feasible.all()
+    scores = load_model(name).score(pair_features(contacts, screw))
+    assert spearman(socp.eta, scores) >= 0.95  # 0.98 (v1 and v2) when written
+    assert np.argmax(scores) == np.argmax(socp.eta)
+
+
+def test_scores_are_deterministic_and_batch_independent():
     model = load_model(DEFAULT_MODEL)
     x = np.random.default_rng(0).uniform(-0.1, 0.1, (500, 12)).astype(np.float32)
     a, b = model.score(x), model.score(x)
     np.testing.assert_array_equal(a, b)
     # A row's score does not depend on its batch (up to float32 rounding of the BLAS blocking).
     np.testing.assert_allclose(model.score(x[:10]), a[:10], atol=1e-6)
-    assert np.all((a >= 0) & (a <= 1))
 
 
 def test_tampered_weights_are_refused(tmp_path):

@@ -1,10 +1,13 @@
 """The Dask run: Parquet chunks, resume, refusal to mix settings, summary."""
 
 import json
+import time
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from models.data.chunks import ChunkSpec, cuboid_screws
 from models.data.generate import chunk_path, generate_dataset, load_dataset
 from screwmetric.errors import InvalidInputError
 
@@ -12,23 +15,35 @@ from screwmetric.errors import InvalidInputError
 @pytest.fixture(scope="module")
 def small_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("v2")
+    start = time.perf_counter()
     summary = generate_dataset("v2", out, cuboids=3, draws=1, seed=5, workers=2, progress=False)
-    return out, summary
+    return out, summary, time.perf_counter() - start
 
 
 def test_writes_one_chunk_per_cuboid_and_a_summary(small_run):
-    out, summary = small_run
+    out, summary, elapsed_s = small_run
     assert summary.cuboids == 3 and summary.generated == 3 and summary.skipped == 0
     assert sorted(p.name for p in out.glob("chunk-*.parquet")) == [f"chunk-0000{i}.parquet" for i in range(3)]
     assert summary.points == sum(pq.ParquetFile(chunk_path(out, i)).metadata.num_rows for i in range(3))
-    assert summary.solves > 0 and summary.solves_per_s > 0
+    # Every screw of every cuboid is solved at every pair of its grid (one friction draw), kept
+    # group or dropped: the count from the cuboids' specs and the pairs each group stores.
+    expected = 0
+    for i in range(3):
+        groups = pq.read_table(chunk_path(out, i), columns=["group"]).column("group").to_numpy()
+        _, pairs = np.unique(groups, return_counts=True)
+        assert (pairs == pairs[0]).all()  # one grid per cuboid
+        expected += len(cuboid_screws(ChunkSpec("v2", i, 5, 1))[1]) * int(pairs[0])
+    assert summary.solves == expected
+    # The run's wall time lies within the call's, in seconds, and the rate is solves over it.
+    assert 0 < summary.wall_s <= elapsed_s
+    assert summary.solves_per_s == pytest.approx(summary.solves / summary.wall_s)
     assert 0.0 < summary.infeasible_fraction < 1.0
     assert json.loads((out / "manifest.json").read_text())["cuboids"] == 3
     assert not list(out.glob("*.tmp"))
 
 
 def test_rerun_skips_finished_chunks_and_redoes_only_missing_ones(small_run):
-    out, first = small_run
+    out, first, _ = small_run
     again = generate_dataset("v2", out, cuboids=3, draws=1, seed=5, workers=1, progress=False)
     assert again.generated == 0 and again.skipped == 3 and again.solves == 0
     before = pq.read_table(chunk_path(out, 1)).to_pydict()
@@ -42,13 +57,13 @@ def test_rerun_skips_finished_chunks_and_redoes_only_missing_ones(small_run):
 
 
 def test_other_settings_in_the_same_directory_are_refused(small_run):
-    out, _ = small_run
+    out, _, _ = small_run
     with pytest.raises(InvalidInputError, match="other settings"):
         generate_dataset("v2", out, cuboids=3, draws=2, seed=5, progress=False)
 
 
 def test_load_dataset_keys_are_unique_across_families(small_run, tmp_path):
-    out, _ = small_run
+    out, _, _ = small_run
     v1 = tmp_path / "v1"
     generate_dataset("v1", v1, cuboids=1, draws=1, seed=5, workers=1, progress=False)
     data = load_dataset([out, v1])
