@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import time
 
 import pytest
 from typer.testing import CliRunner
@@ -100,7 +101,9 @@ def test_metric_human_output(tmp_path):
 
 
 def test_bench_socp_json_small():
+    start = time.perf_counter()
     result = runner.invoke(app, ["bench", "socp", "--n", "12", "--json"])
+    elapsed_ms = (time.perf_counter() - start) * 1e3
     assert result.exit_code == 0, result.output
     body = json.loads(result.stdout)
     for key in ("n", "fast_median_ms", "reference_median_ms", "speedup", "max_abs_diff"):
@@ -108,7 +111,10 @@ def test_bench_socp_json_small():
     assert body["n"] == 12
     assert body["max_abs_diff"] <= 1e-6
     assert body["status_mismatches"] == 0
-    assert body["fast_median_ms"] > 0 and body["speedup"] > 1
+    # Milliseconds: each path times its own pass over the 12 instances, so half of each pass's
+    # solves take at least its median, all within the command's wall time.
+    assert 12 / 2 * (body["fast_median_ms"] + body["reference_median_ms"]) <= elapsed_ms
+    assert body["speedup"] > 1  # the direct conic build skips cvxpy's canonicalisation
 
 
 def test_cloud_info_json(real_clouds_dir):

@@ -1,6 +1,7 @@
 """CLI commands of the network issue: datagen, train, model info, model eval, bench network."""
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -54,16 +55,28 @@ def test_model_eval_json_small():
     assert result.exit_code == 0, result.output
     body = json.loads(result.stdout)
     assert set(body["models"]) >= {"v1", "v2"}
-    for scores in body["models"].values():
-        assert -1.0 <= scores["spearman_median"] <= 1.0
-        assert 0.0 <= scores["top10_fraction_median"] <= 1.0
+    # Against the SOCP's labels of a fresh cuboid (8 screws of every family): the network trained
+    # on every family ranks them (0.85 when written) and its top 10 holds the optimum; the one
+    # trained on pivots alone does not (-0.13; DESIGN.md section 5: it only ever saw one l).
+    v1, v2 = body["models"]["v1"], body["models"]["v2"]
+    assert body["groups"] == v2["groups"] == 8
+    assert v2["spearman_median"] >= 0.75 and v2["top10_fraction_median"] == pytest.approx(1.0)
+    assert v1["spearman_median"] < v2["spearman_median"] - 0.5
 
 
 def test_bench_network_json():
+    start = time.perf_counter()
     result = runner.invoke(app, ["bench", "network", "--pairs", "100", "--repeats", "10", "--json"])
+    elapsed_ms = (time.perf_counter() - start) * 1e3
     assert result.exit_code == 0, result.output
     body = json.loads(result.stdout)
-    assert body["pairs"] == 100 and body["median_ms"] > 0
+    assert body["pairs"] == 100 and body["repeats"] == 10
+    # Milliseconds, from both sides: half the timed calls take at least the median, all within
+    # the command's wall time; and one call's 100 x 59,008 flops (12x64 + 7 x 64x64 + 64
+    # multiply-adds a pair) cannot run faster than 256 Gflop/s a thread (4 GHz, two 16-lane FMAs).
+    assert body["repeats"] / 2 * body["median_ms"] <= elapsed_ms
+    flops = 100 * 2 * (12 * 64 + 7 * 64 * 64 + 64)
+    assert body["median_ms"] * 1e-3 >= flops / (body["threads"] * 256e9)
 
 
 @pytest.mark.parametrize(

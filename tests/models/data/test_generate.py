@@ -34,9 +34,10 @@ def test_writes_one_chunk_per_cuboid_and_a_summary(small_run):
         assert (pairs == pairs[0]).all()  # one grid per cuboid
         expected += len(cuboid_screws(ChunkSpec("v2", i, 5, 1))[1]) * int(pairs[0])
     assert summary.solves == expected
-    # The run's wall time lies within the call's, in seconds, and the rate is solves over it.
-    assert 0 < summary.wall_s <= elapsed_s
-    assert summary.solves_per_s == pytest.approx(summary.solves / summary.wall_s)
+    # Seconds: the run's wall time lies within the call's, so the rate is at least solves over it.
+    # And no worker solves faster than one SOCP in 10 us (Clarabel's ~10 interior-point iterations
+    # take 0.1-0.2 ms a solve here: docs/socp.md).
+    assert summary.solves / elapsed_s <= summary.solves_per_s <= summary.workers * 1e5
     assert 0.0 < summary.infeasible_fraction < 1.0
     assert json.loads((out / "manifest.json").read_text())["cuboids"] == 3
     assert not list(out.glob("*.tmp"))

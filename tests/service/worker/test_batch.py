@@ -48,8 +48,12 @@ def test_batch_equals_single_trial_and_a_rerun_skips(trials_dir, expected, tmp_p
     out = tmp_path / "out"
     summary = run_batch(trials_dir, out, workers=1, progress=False)
     assert summary.evaluated == len(expected) and summary.skipped == 0 and summary.failed == 0
-    assert summary.trials_per_min > 0 and summary.workers == 1
+    assert summary.workers == 1
     rows = _by_id(out)
+    # One single-threaded worker evaluates one trial after another once the cluster is up, so the
+    # rate cannot beat the trials' own wall times (measured in the worker, row by row).
+    busy_s = sum(row["wall_s"] for row in rows.values())
+    assert summary.trials_per_min <= 60 * summary.evaluated / busy_s
     _assert_matches(rows, expected)
     for line in results_path(out).read_bytes().splitlines():  # one JSON object a line
         row = orjson.loads(line)
