@@ -39,6 +39,9 @@ def generate() -> None:
         (folder / "__init__.py").touch()
     stub = OUT / "screwgrasp" / "v1" / "planner_pb2_grpc.py"
     stub.write_text(stub.read_text().replace("from screwgrasp.v1 import planner_pb2", "from . import planner_pb2"))
+    # the one body <-> message codec, shared with the service (proto/screwgrasp/v1/wire_codec.py)
+    codec = PROTO_ROOT / "screwgrasp" / "v1" / "wire_codec.py"
+    (OUT / "screwgrasp" / "v1" / "wire_codec.py").write_text(codec.read_text())
 
 
 class BuildWithProto(build_py):

@@ -28,10 +28,9 @@ DEFAULT_MODEL = "v2"
 
 
 class ModelError(ScrewGraspError):
-    """A model is unknown, or its weights are missing or do not match their card (HTTP 500)."""
+    """A model is unknown, or its weights are missing or do not match their card."""
 
     code = "model_error"
-    http_status = 500
 
 
 class ModelChecksumError(ModelError):

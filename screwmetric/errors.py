@@ -6,8 +6,9 @@ DESIGN.md section 9), a message that says what to do, and optionally the request
 fault. Exceptions of other libraries (open3d, scipy, clarabel, cvxpy) are caught at the boundary
 where they occur and re-raised as one of these with ``raise ... from exc``.
 
-The service maps each class to an HTTP status through :attr:`ScrewGraspError.http_status`; the
-classes below are the only place that mapping is written down.
+The core knows nothing of transports: the service maps each class to its HTTP status and gRPC
+code in one table (:mod:`service.errors`). :class:`RequestError` marks the errors the caller
+fixes by changing the request; the others are the service's (or the simulation's) own.
 """
 
 from __future__ import annotations
@@ -20,11 +21,9 @@ class ScrewGraspError(Exception):
         code: Stable snake_case error code, e.g. ``"invalid_screw"``.
         message: Human-readable text that says what went wrong and what to do.
         field: Dotted name of the request field at fault (``"screw.l"``), or ``None``.
-        http_status: HTTP status the service answers with for this error.
     """
 
     code: str = "screwgrasp_error"
-    http_status: int = 400
 
     def __init__(self, message: str, *, field: str | None = None, code: str | None = None) -> None:
         super().__init__(message)
@@ -41,11 +40,16 @@ class ScrewGraspError(Exception):
         return f"{type(self).__name__}(code={self.code!r}, field={self.field!r}, message={self.message!r})"
 
 
-class InvalidInputError(ScrewGraspError):
-    """A request value has the wrong shape, type or range (HTTP 422)."""
+class RequestError(ScrewGraspError):
+    """An error the caller fixes by changing the request (a value, the cloud, the token, a size)."""
+
+    code = "bad_request"
+
+
+class InvalidInputError(RequestError):
+    """A request value has the wrong shape, type or range."""
 
     code = "invalid_input"
-    http_status = 422
 
 
 class InvalidScrewError(InvalidInputError):
@@ -96,57 +100,49 @@ class InvalidMetricParamsError(InvalidInputError):
     code = "invalid_metric_params"
 
 
-class CloudFormatError(ScrewGraspError):
-    """A point-cloud file is missing, unreadable or of an unsupported format (HTTP 400)."""
+class CloudFormatError(RequestError):
+    """A point-cloud file is missing, unreadable or of an unsupported format."""
 
     code = "unreadable_cloud"
-    http_status = 400
 
 
 class SolverError(ScrewGraspError):
-    """The conic solver failed in a way that is not an answer about the grasp (HTTP 500)."""
+    """The conic solver failed in a way that is not an answer about the grasp."""
 
     code = "solver_error"
-    http_status = 500
 
 
-class UnauthorizedError(ScrewGraspError):
-    """A bearer token is required and was missing or wrong (HTTP 401)."""
+class UnauthorizedError(RequestError):
+    """A bearer token is required and was missing or wrong."""
 
     code = "unauthorized"
-    http_status = 401
 
 
-class PayloadTooLargeError(ScrewGraspError):
-    """The body or the cloud is larger than the service accepts (HTTP 413)."""
+class PayloadTooLargeError(RequestError):
+    """The body or the cloud is larger than the service accepts."""
 
     code = "payload_too_large"
-    http_status = 413
 
 
-class UnsupportedMediaTypeError(ScrewGraspError):
-    """The request's Content-Type is not one the route reads (HTTP 415)."""
+class UnsupportedMediaTypeError(RequestError):
+    """The request's Content-Type is not one the route reads."""
 
     code = "unsupported_media_type"
-    http_status = 415
 
 
 class NotReadyError(ScrewGraspError):
-    """The service is still loading its network (HTTP 503); retry shortly."""
+    """The service is still loading its network; retry shortly."""
 
     code = "not_ready"
-    http_status = 503
 
 
 class RequestTimeoutError(ScrewGraspError):
-    """The request took longer than the service's per-request limit (HTTP 504)."""
+    """The request took longer than the service's per-request limit."""
 
     code = "timeout"
-    http_status = 504
 
 
-class NotFoundError(ScrewGraspError):
-    """The resource asked for does not exist (HTTP 404); check the id."""
+class NotFoundError(RequestError):
+    """The resource asked for does not exist; check the id."""
 
     code = "not_found"
-    http_status = 404

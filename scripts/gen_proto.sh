@@ -11,4 +11,6 @@ mkdir -p "$out"
 # Make the generated tree a package and its imports relative to it.
 find "$out" -type d -exec sh -c 'touch "$0/__init__.py"' {} \;
 sed -i 's/^from screwgrasp\.v1 import planner_pb2/from . import planner_pb2/' "$out/screwgrasp/v1/planner_pb2_grpc.py"
+# The one body <-> message codec travels with the generated code (the client's setup.py does the same).
+cp proto/screwgrasp/v1/wire_codec.py "$out/screwgrasp/v1/wire_codec.py"
 echo "gen_proto: $out/screwgrasp/v1/planner_pb2{,_grpc}.py"

@@ -151,6 +151,23 @@ class PlanParams(WireModel):
     gripper: GripperIn = Field(default_factory=GripperIn)
 
 
+def plan_option_names(kind: Literal["scalar", "vector"]) -> frozenset[str]:
+    """The plan parameters of one kind, read off :class:`PlanParams`'s schema (the one definition).
+
+    ``scalar``: one string, number or boolean (a query parameter as it is); ``vector``: three
+    numbers (``x,y,z`` in a query). The rest (``screw``, ``env_contacts``, ``gripper``) are objects.
+    """
+    scalar_types = ("string", "number", "integer", "boolean")
+    names = set()
+    for name, prop in PlanParams.model_json_schema()["properties"].items():
+        options = prop.get("anyOf", [prop])
+        scalar = any(o.get("type") in scalar_types for o in options)
+        vector = any(o.get("type") == "array" and o.get("items", {}).get("type") == "number" for o in options)
+        if (kind == "scalar" and scalar) or (kind == "vector" and vector):
+            names.add(name)
+    return frozenset(names)
+
+
 class PlanRequest(PlanParams):
     """``POST /v1/plan`` with a JSON body: the cloud as ``points`` [[x, y, z], ...] in metres."""
 

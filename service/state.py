@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from models.registry import load_model
+from screwmetric.errors import NotReadyError
 from service.planner.scoring import NetworkScorer
 
 
@@ -31,6 +32,16 @@ class ServiceState:
     started: float = field(default_factory=time.time)
     on_ready: list[Callable[[], None]] = field(default_factory=list, repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+
+    def require_ready(self) -> ServiceState:
+        """This state, once the network is loaded.
+
+        Raises:
+            NotReadyError: still loading (every transport answers it the same way).
+        """
+        if not self.ready:
+            raise NotReadyError("the service is still loading its network; retry in a moment (see /readyz)")
+        return self
 
     def load(self, model: str, torch_threads: int = 1) -> None:
         """Load ``model`` (checksum verified), warm it up on a batch, then mark the state ready."""

@@ -9,7 +9,6 @@ class SimulationError(ScrewGraspError):
     """The simulation could not do what was asked (a harness fault, not a bad request)."""
 
     code = "simulation_error"
-    http_status = 500
 
 
 class UnknownObjectError(InvalidInputError):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, Literal
 
 import httpx
@@ -43,9 +43,14 @@ def _points(points: ArrayLike) -> np.ndarray:
     return arr
 
 
-def build_plan_request(points: ArrayLike, encoding: Encoding, options: dict[str, Any]) -> dict[str, Any]:
-    """Httpx request arguments for ``POST /v1/plan`` (content or json, params, headers)."""
-    pts = _points(points)
+def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
+    """The fields of a plan request but the points, as the JSON body has them.
+
+    ``options`` are :meth:`GraspClient.plan`'s keyword arguments: ``screw_axis`` / ``screw_point``
+    (or ``screw_l`` / ``screw_m``) become ``screw``, ``env_contacts`` pairs ``(point, normal)``
+    become objects, and options left ``None`` are left out (the service's defaults apply).
+    """
+    options = dict(options)
     screw: dict[str, list[float]] = {}
     for key in ("axis", "point", "l", "m"):
         value = options.pop(f"screw_{key}", None)
@@ -58,23 +63,40 @@ def build_plan_request(points: ArrayLike, encoding: Encoding, options: dict[str,
     for key in _VECTOR_OPTIONS:
         if options.get(key) is not None:
             options[key] = _vec(options[key], 3, key)
-    options = {k: v for k, v in options.items() if v is not None}
-    if encoding == "json":
-        body = {"points": pts.astype(np.float64).tolist(), "screw": screw, "env_contacts": env, **options}
-        # pydantic-core's encoder is far faster than the standard library's on 10^4 float triples.
-        return {"content": pydantic_core.to_json(body), "headers": {"content-type": "application/json"}}
-    params: list[tuple[str, str]] = [(f"screw_{k}", ",".join(map(repr, v))) for k, v in screw.items()]
-    params += [("env_contact", ",".join(map(repr, e["point"] + e["normal"]))) for e in env]
-    for key, value in options.items():
+    if options.get("gripper") is not None:
+        options["gripper"] = dict(options["gripper"])
+    return {"screw": screw, "env_contacts": env, **{k: v for k, v in options.items() if v is not None}}
+
+
+def plan_query(fields: dict[str, Any]) -> list[tuple[str, str]]:
+    """The query parameters of a binary or ``.npy`` plan request carrying ``fields`` (:func:`plan_fields`)."""
+    params: list[tuple[str, str]] = [(f"screw_{k}", ",".join(map(repr, v))) for k, v in fields["screw"].items()]
+    params += [("env_contact", ",".join(map(repr, e["point"] + e["normal"]))) for e in fields["env_contacts"]]
+    for key, value in fields.items():
+        if key in ("screw", "env_contacts"):
+            continue
         if key in _VECTOR_OPTIONS:
             params.append((key, ",".join(map(repr, value))))
         elif isinstance(value, bool):
             params.append((key, "true" if value else "false"))
+        elif isinstance(value, dict):  # the gripper: a JSON object
+            params.append((key, pydantic_core.to_json(value).decode()))
         else:
             params.append((key, str(value)))
+    return params
+
+
+def build_plan_request(points: ArrayLike, encoding: Encoding, options: dict[str, Any]) -> dict[str, Any]:
+    """Httpx request arguments for ``POST /v1/plan`` (content, params, headers)."""
+    pts = _points(points)
+    fields = plan_fields(options)
+    if encoding == "json":
+        body = {"points": pts.astype(np.float64).tolist(), **fields}
+        # pydantic-core's encoder is far faster than the standard library's on 10^4 float triples.
+        return {"content": pydantic_core.to_json(body), "headers": {"content-type": "application/json"}}
     return {
         "content": np.ascontiguousarray(pts, dtype="<f4").tobytes(),
-        "params": params,
+        "params": plan_query(fields),
         "headers": {"content-type": "application/octet-stream"},
     }
 
@@ -196,12 +218,14 @@ class GraspClient(_Base):
         heuristic: str | None = None,
         bbox_method: str | None = None,
         include_grid: bool | None = None,
+        gripper: Mapping[str, Any] | None = None,
     ) -> PlanResult:
         """Plan grasps of one object's cloud (N, 3) for a task screw (axis + point, or l + m).
 
         ``cloud_filter`` (``robust`` or ``none``) and ``segment`` (``none``, or ``auto`` for a scene
         crop, with ``object_hint`` a point near the wanted object, shape (3,), metres) say how the
         service conditions the cloud; :attr:`PlanResult.cloud` reports what it kept and removed.
+        ``gripper`` overrides fields of the default Franka Panda hand (``{"max_opening": 0.085}``).
         Options left ``None`` take the service's defaults.
         """
         options = {k: v for k, v in locals().items() if k not in ("self", "points")}

@@ -37,6 +37,20 @@ EnvOpt = Annotated[
 ]
 
 
+def _gripper(text: str) -> dict[str, Any]:
+    import json
+
+    from screwmetric.errors import InvalidInputError
+
+    try:
+        value = json.loads(text)
+    except ValueError as exc:
+        raise InvalidInputError(f"--gripper {text!r}: a JSON object expected", field="gripper") from exc
+    if not isinstance(value, dict):
+        raise InvalidInputError(f"--gripper {text!r}: a JSON object expected", field="gripper")
+    return value
+
+
 def _params(
     axis: Vec3Opt,
     point: Vec3Opt,
@@ -84,6 +98,10 @@ def plan(
     certify: Annotated[bool, typer.Option("--certify", help="Solve the SOCP for every pose.")] = False,
     include_grid: Annotated[bool, typer.Option("--include-grid", help="Return every grid cell.")] = False,
     frame_id: Annotated[str, typer.Option("--frame-id", help="Name of the cloud's frame.")] = "base",
+    gripper: Annotated[
+        str | None,
+        typer.Option("--gripper", help="Gripper fields over the Panda hand's, as JSON: '{\"max_opening\": 0.085}'."),
+    ] = None,
     model: Annotated[str, typer.Option("--model", help="Shipped network for the network scorer.")] = "v2",
     as_json: Annotated[bool, typer.Option("--json", help="Print exactly the HTTP response body.")] = False,
     rerun: Annotated[Path | None, typer.Option("--rerun", help="Write a Rerun recording (.rrd).")] = None,
@@ -112,6 +130,7 @@ def plan(
             certify=certify,
             include_grid=include_grid,
             frame_id=frame_id,
+            **({} if gripper is None else {"gripper": _gripper(gripper)}),
         )
         screw, options = plan_params_to_domain(params)
         cloud_data = load_cloud(cloud)

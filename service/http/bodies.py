@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import io
+import json
 from collections.abc import Iterable
 
 import numpy as np
@@ -26,26 +27,16 @@ from screwmetric.errors import (
     UnsupportedMediaTypeError,
 )
 from service.convert import error_from_validation, points_from_bytes
-from service.schemas import PlanParams, PlanRequest
+from service.schemas import PlanParams, PlanRequest, plan_option_names
 
 PLAN_MEDIA_TYPES = ("application/json", "application/octet-stream", "application/x-npy")
 #: Query key -> field of ``screw`` (``x,y,z``).
 _SCREW_KEYS = {"screw_axis": "axis", "screw_point": "point", "screw_l": "l", "screw_m": "m"}
-#: Plan fields given as ``x,y,z``.
-_VECTOR_KEYS = {"up", "object_hint"}
-_SCALAR_KEYS = {
-    "frame_id",
-    "cloud_filter",
-    "segment",
-    "bbox_method",
-    "grid_pitch",
-    "threshold",
-    "max_poses",
-    "scorer",
-    "heuristic",
-    "certify",
-    "include_grid",
-}
+#: Plan fields given as ``x,y,z`` and as they are: read off :class:`~service.schemas.PlanParams`.
+_VECTOR_KEYS = plan_option_names("vector")
+_SCALAR_KEYS = plan_option_names("scalar")
+#: Plan fields given as a JSON object.
+_OBJECT_KEYS = {"gripper"}
 
 
 async def read_body(request: Request, max_bytes: int) -> bytes:
@@ -78,8 +69,9 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
     Keys: ``screw_axis`` + ``screw_point`` or ``screw_l`` + ``screw_m`` (``x,y,z``), ``up`` and
     ``object_hint`` (``x,y,z``, metres), ``env_contact`` (``px,py,pz,nx,ny,nz``, repeatable), and
     the scalars ``frame_id``, ``cloud_filter``, ``segment``, ``bbox_method``, ``grid_pitch``,
-    ``threshold``, ``max_poses``, ``scorer``, ``heuristic``, ``certify``, ``include_grid``. Unknown
-    keys are refused.
+    ``threshold``, ``max_poses``, ``scorer``, ``heuristic``, ``certify``, ``include_grid``, and
+    ``gripper`` as a JSON object. Every field of :class:`~service.schemas.PlanParams` has its key (a
+    test holds them to it). Unknown keys are refused.
 
     Raises:
         InvalidInputError: an unknown key or a malformed value.
@@ -97,6 +89,11 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
             env.append({"point": six[:3], "normal": six[3:]})
         elif key in _SCALAR_KEYS:
             data[key] = value
+        elif key in _OBJECT_KEYS:
+            try:
+                data[key] = json.loads(value)
+            except ValueError as exc:
+                raise InvalidInputError(f"{key} must be a JSON object, got {value!r}", field=key) from exc
         else:
             raise InvalidInputError(f"unknown query parameter {key!r}", field=key)
     data["screw"] = screw

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import hmac
-
 from fastapi import Request
 
-from screwmetric.errors import NotReadyError, UnauthorizedError
+from service.auth import check_bearer
 from service.http.metrics import ServiceMetrics
 from service.settings import ServiceSettings
 from service.state import ServiceState
@@ -22,9 +20,7 @@ def get_settings(request: Request) -> ServiceSettings:
 def get_state(request: Request) -> ServiceState:
     """The planner state, once the network is loaded (503 ``not_ready`` before)."""
     state: ServiceState = request.app.state.service
-    if not state.ready:
-        raise NotReadyError("the service is still loading its network; retry in a moment (see /readyz)")
-    return state
+    return state.require_ready()
 
 
 def get_metrics(request: Request) -> ServiceMetrics:
@@ -40,12 +36,7 @@ def get_evaluations(request: Request) -> EvaluationQueue:
 
 
 def require_token(request: Request) -> None:
-    """Check ``Authorization: Bearer <token>`` when ``SCREWGRASP_API_TOKEN`` is set (constant-time)."""
-    settings: ServiceSettings = request.app.state.settings
-    if settings.api_token is None:
-        return
-    expected = settings.api_token.get_secret_value().encode()
-    header = request.headers.get("authorization", "")
-    scheme, _, given = header.partition(" ")
-    if scheme.lower() != "bearer" or not hmac.compare_digest(given.strip().encode(), expected):
-        raise UnauthorizedError("a valid bearer token is required: send 'Authorization: Bearer <token>'")
+    """Check ``Authorization: Bearer <token>`` when a token is set (:func:`~service.auth.check_bearer`)."""
+    check_bearer(
+        request.app.state.settings, request.headers.get("authorization"), how="send 'Authorization: Bearer <token>'"
+    )

@@ -8,6 +8,7 @@ import orjson
 from starlette.responses import Response
 
 from screwmetric.errors import ScrewGraspError
+from service.errors import status_of
 
 
 def json_response(payload: Any, status_code: int = 200, headers: dict[str, str] | None = None) -> Response:
@@ -22,5 +23,6 @@ def json_response(payload: Any, status_code: int = 200, headers: dict[str, str] 
 
 def error_response(exc: ScrewGraspError) -> Response:
     """``{"error": {"code", "message", "field"}}`` with the error's HTTP status."""
-    headers = {"WWW-Authenticate": "Bearer"} if exc.http_status == 401 else None
-    return json_response({"error": exc.to_dict()}, exc.http_status, headers)
+    status = status_of(exc).http
+    headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
+    return json_response({"error": exc.to_dict()}, status, headers)

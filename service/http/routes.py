@@ -12,20 +12,11 @@ from starlette.concurrency import run_in_threadpool
 from starlette.responses import Response
 
 from screwmetric.errors import PayloadTooLargeError, RequestTimeoutError, UnsupportedMediaTypeError
-from screwmetric.socp import solve_fast, solve_reference
-from service.convert import (
-    error_from_validation,
-    evaluation_to_body,
-    metric_request_to_domain,
-    metric_result_to_wire,
-    plan_params_to_domain,
-    plan_result_to_body,
-)
+from service.convert import error_from_validation, evaluation_to_body
 from service.http.bodies import PLAN_MEDIA_TYPES, media_type, parse_plan, read_body
 from service.http.deps import get_evaluations, get_metrics, get_settings, get_state, require_token
 from service.http.metrics import ServiceMetrics
 from service.http.responses import json_response
-from service.planner.pipeline import plan
 from service.schemas import (
     EvaluationOut,
     EvaluationRequest,
@@ -36,6 +27,7 @@ from service.schemas import (
 )
 from service.settings import ServiceSettings
 from service.state import ServiceState
+from service.usecases import deadline_for, metric_body, plan_body
 from service.worker.queue import EvaluationQueue
 
 router = APIRouter()
@@ -46,7 +38,11 @@ _ERRORS: dict[int | str, dict[str, Any]] = {code: _ERROR for code in (401, 413, 
 
 
 async def _run(settings: ServiceSettings, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
-    """Run blocking work in the thread pool under the per-request timeout (504 past it)."""
+    """Run blocking work in the thread pool under the per-request timeout (504 past it).
+
+    A plan also stops itself at its deadline (:func:`~service.usecases.deadline_for`), so the
+    worker thread is free again; this wait is the backstop for a single stage that overruns.
+    """
     try:
         return await asyncio.wait_for(run_in_threadpool(fn, *args, **kwargs), timeout=settings.request_timeout_s)
     except TimeoutError as exc:
@@ -121,11 +117,9 @@ async def plan_route(
     """``POST /v1/plan``: JSON, binary float32 xyz or ``.npy`` body."""
     body = await read_body(request, settings.max_body_bytes)
     points, params = parse_plan(body, media_type(request), request.query_params.multi_items(), settings.max_points)
-    screw, options = plan_params_to_domain(params)
-    scorer = state.scorer if options.scorer == "network" else None
-    result = await _run(settings, plan, points, screw, options, scorer=scorer)
-    metrics.observe_stages(result.timing_ms)
-    return _json(plan_result_to_body(result, params.frame_id, params.bbox_method))
+    answer, timing = await _run(settings, plan_body, state, settings, points, params, deadline=deadline_for(settings))
+    metrics.observe_stages(timing)
+    return _json(answer)
 
 
 @router.post(
@@ -141,10 +135,7 @@ async def plan_route(
 async def metric_route(request: Request, settings: ServiceSettings = Depends(get_settings)) -> Response:
     """``POST /v1/metric``: a JSON :class:`~service.schemas.MetricRequest`."""
     parsed = await _read_json(request, settings, MetricRequest, "POST /v1/metric")
-    instance, params = metric_request_to_domain(parsed)
-    solve = solve_reference if parsed.solver == "reference" else solve_fast
-    result = await _run(settings, solve, instance, params)
-    return _json(metric_result_to_wire(result).model_dump(mode="json"))
+    return _json(await _run(settings, metric_body, parsed))
 
 
 @router.post(

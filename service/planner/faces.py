@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.errors import InvalidInputError, ObjectTooWideError
+from screwmetric.errors import InvalidInputError, ObjectTooWideError, RequestTimeoutError
 from screwmetric.geometry.cloud import check_spans_volume, validate_points
 from screwmetric.geometry.conditioning import CloudReport, condition_cloud
 from screwmetric.geometry.grid import FaceGrid, face_grid
@@ -184,8 +184,23 @@ def _stand_on(box: OrientedBox, plane: SupportPlane | None, up: Array) -> Orient
     return OrientedBox(box.center + axis * 0.5 * (half + bottom), box.rotation, extents)
 
 
-def prepare(points: NDArray[np.floating[Any]], screw: Screw, opts: PlanOptions) -> PlanSetup:
-    """Steps 1-3 and the projection of step 5 (see the module docstring)."""
+def check_deadline(deadline: float | None, stage: str) -> None:
+    """Stop a plan whose ``deadline`` (a ``time.monotonic()`` time, or ``None``) has passed.
+
+    Raises:
+        RequestTimeoutError: past the deadline; ``stage`` is the one just finished.
+    """
+    if deadline is not None and time.monotonic() > deadline:
+        raise RequestTimeoutError(
+            f"the plan ran past its deadline (stopped after the {stage!r} stage); "
+            "send a smaller cloud or a coarser grid, or allow more time"
+        )
+
+
+def prepare(
+    points: NDArray[np.floating[Any]], screw: Screw, opts: PlanOptions, *, deadline: float | None = None
+) -> PlanSetup:
+    """Steps 1-3 and the projection of step 5 (see the module docstring); stops past ``deadline``."""
     clock = [time.perf_counter()]
     timing: dict[str, float] = {}
 
@@ -193,6 +208,7 @@ def prepare(points: NDArray[np.floating[Any]], screw: Screw, opts: PlanOptions) 
         now = time.perf_counter()
         timing[stage] = (now - clock[0]) * 1e3
         clock[0] = now
+        check_deadline(deadline, stage)
 
     pts = validate_points(points, min_points=opts.min_points)
     check_spans_volume(pts)  # before conditioning, so a planar cloud is named as such

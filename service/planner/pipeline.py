@@ -30,7 +30,7 @@ from models.registry import DEFAULT_MODEL, load_model
 from screwmetric.geometry.screw import Screw
 from screwmetric.geometry.se3 import transform_points
 from screwmetric.socp.fast import solve_batch
-from service.planner.faces import FacePlan, prepare, score_cells
+from service.planner.faces import FacePlan, check_deadline, prepare, score_cells
 from service.planner.poses import rank_poses
 from service.planner.scoring import NetworkScorer, PairScorer, SocpScorer
 from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult
@@ -50,6 +50,7 @@ def plan(
     options: PlanOptions | None = None,
     *,
     scorer: PairScorer | None = None,
+    deadline: float | None = None,
 ) -> PlanResult:
     """Plan ranked grasps of one object for one task screw.
 
@@ -59,6 +60,9 @@ def plan(
         options: Plan options (defaults of DESIGN.md section 2 when ``None``).
         scorer: The pair scorer; by default the shipped network (``options.scorer == "network"``)
             or the SOCP (``"socp"``). The service injects its preloaded scorer here.
+        deadline: A ``time.monotonic()`` time: past it, the plan stops at the end of the stage
+            it is in (:class:`~screwmetric.errors.RequestTimeoutError`) instead of working on
+            for an answer nobody waits for. ``None``: no limit.
 
     Returns:
         The bounding box, face pairs, grid, region, ranked poses and stage timings.
@@ -67,6 +71,7 @@ def plan(
         InvalidPointsError, TooFewPointsError, DegenerateCloudError: bad cloud.
         ObjectTooWideError: no face pair fits the gripper.
         InvalidInputError: bad environment contacts or options.
+        RequestTimeoutError: ``deadline`` passed.
     """
     opts = options or PlanOptions()
     timing: dict[str, float] = {}
@@ -77,10 +82,11 @@ def plan(
         now = time.perf_counter()
         timing[stage] = (now - tick) * 1e3
         tick = now
+        check_deadline(deadline, stage)
 
     if scorer is None:
         scorer = network_scorer() if opts.scorer == "network" else SocpScorer(opts.params)
-    setup = prepare(points, screw, opts)
+    setup = prepare(points, screw, opts, deadline=deadline)
     face_plans = setup.faces
     timing.update(setup.timing_ms)
     tick = time.perf_counter()

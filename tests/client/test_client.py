@@ -23,8 +23,9 @@ from screwgrasp_client import (
 )
 from screwgrasp_client.types import PlanResult, Pose
 
-from screwgrasp.benchmarks.scenes import box_scene, pivot_task
 from screwmetric.geometry import load_cloud
+from screwmetric.geometry.pivot import pivot_task
+from screwmetric.geometry.synthetic import box_scene
 from service.schemas import PlanResponse, PoseOut
 
 CLIENT_DIR = Path(__file__).resolve().parents[2] / "client" / "screwgrasp_client"
@@ -317,18 +318,18 @@ def test_client_cloud_report_covers_the_server_schema():
 
 
 @pytest.mark.parametrize("report", ["scene", "plain"])
-def test_grpc_client_reads_the_cloud_report_as_http_does(report):
+def test_grpc_client_reads_the_body_http_answers(report):
+    """The client's codec gives back the service's body exactly (int64 as int, unset as None)."""
     from screwgrasp_client._gen.screwgrasp.v1 import planner_pb2 as client_pb
+    from screwgrasp_client._gen.screwgrasp.v1.wire_codec import message_to_body
 
     from service.grpc.convert import plan_response_to_proto
     from tests.service.fakes import PLAIN_REPORT, SCENE_REPORT
 
     body = fake_plan_body(SCENE_REPORT if report == "scene" else PLAIN_REPORT)
     reply = client_pb.PlanResponse.FromString(plan_response_to_proto(body).SerializeToString())
-    assert GrpcGraspClient._cloud_json(reply.cloud) == body["cloud"]  # int64 as int, unset as None
-    with GrpcGraspClient("127.0.0.1:1") as client:  # no call is made: the channel never connects
-        over_grpc = PlanResult.from_json(client._to_json(reply)).cloud
-    assert cloud_dict(over_grpc) == cloud_dict(PlanResult.from_json(body).cloud)
+    assert message_to_body(reply) == body
+    assert cloud_dict(PlanResult.from_json(message_to_body(reply)).cloud) == cloud_dict(PlanResult.from_json(body).cloud)
 
 
 def test_grpc_client_sends_the_cloud_options(monkeypatch):

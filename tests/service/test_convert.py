@@ -6,6 +6,7 @@ import pytest
 from screwmetric.errors import InvalidScrewError
 from screwmetric.socp import MetricParams, solve_fast
 from service.convert import metric_request_to_domain, metric_result_to_wire
+from service.errors import status_of
 from service.schemas import MetricRequest
 
 BODY = {"c1": [0, -0.03, 0], "n1": [0, 1, 0], "c2": [0, 0.03, 0], "n2": [0, -1, 0], "l": [1, 0, 0]}
@@ -103,7 +104,7 @@ def test_bad_cloud_options_name_their_field(extra, field):
     with pytest.raises(pydantic.ValidationError) as info:
         PlanRequest.model_validate({**PLAN, **extra})
     error = error_from_validation(info.value)
-    assert error.code == "invalid_input" and error.http_status == 422
+    assert error.code == "invalid_input" and status_of(error).http == 422
     assert error.field == field
 
 

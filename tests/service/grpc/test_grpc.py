@@ -3,15 +3,13 @@
 import json
 
 import grpc
-import httpx
 import numpy as np
 import pytest
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 from grpc_reflection.v1alpha import reflection_pb2, reflection_pb2_grpc
 
-from screwgrasp.benchmarks.scenes import box_scene, pivot_task
-from screwmetric.geometry import load_cloud
-from service.grpc.convert import CLOUD_SCALARS
+from screwmetric.geometry.pivot import pivot_task
+from screwmetric.geometry.synthetic import box_scene
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.grpc.gen.screwgrasp.v1 import planner_pb2_grpc as pb_grpc
 from service.grpc.server import ERROR_METADATA_KEY
@@ -36,28 +34,6 @@ def stub(server):
 
 def error_of(exc: grpc.RpcError) -> dict:
     return json.loads(dict(exc.trailing_metadata())[ERROR_METADATA_KEY])["error"]
-
-
-@pytest.mark.parametrize("name", ["cheezit_cracker_box", "domino_sugar_box"])
-def test_grpc_plan_equals_http(server, stub, real_clouds_dir, name):
-    points = load_cloud(real_clouds_dir / f"{name}.ply").points.astype(np.float32)
-    task = pivot_task(points.astype(np.float64))
-    reply = stub.Plan(request_for(points, task, certify=True), timeout=30)
-    body = {
-        "points": points.astype(np.float64).tolist(),
-        "screw": {"axis": task.screw.l.tolist(), "point": task.edge_mid.tolist()},
-        "env_contacts": [{"point": list(e.point), "normal": list(e.normal)} for e in task.env],
-        "certify": True,
-    }
-    http = httpx.post(f"{server.url}/v1/plan", json=body, timeout=30).json()
-    assert len(reply.poses) == len(http["poses"]) == 10
-    for mine, theirs in zip(reply.poses, http["poses"], strict=True):
-        assert mine.rank == theirs["rank"]
-        assert list(mine.matrix) == [v for row in theirs["matrix"] for v in row]
-        assert list(mine.contacts) == [v for c in theirs["contacts"] for v in c]
-        assert mine.certificate.status == "optimal" and mine.certificate.eta == theirs["certificate"]["eta"]
-    assert list(reply.region.indices) == http["region"]["indices"]
-    assert reply.model == "v2" and reply.frame_id == "base"
 
 
 def test_grpc_metric(stub):
@@ -128,17 +104,17 @@ def test_token_and_point_limit(loaded_state):
 
 def test_cloud_options_reach_plan_options_over_grpc():
     from service.convert import plan_params_to_domain
-    from service.grpc.convert import plan_params_from_proto, validate_plan_params
+    from service.grpc.convert import plan_params_from_proto
     from service.planner.types import PlanOptions
 
     msg = request_for(SCENE.points[:60], TASK, cloud_filter="none", segment="auto", object_hint=[0.5, 0.1, 0.05])
-    _, options = plan_params_to_domain(validate_plan_params(plan_params_from_proto(msg)))
+    _, options = plan_params_to_domain(plan_params_from_proto(msg))
     assert options == PlanOptions(
         cloud_filter="none", segment="auto", object_hint=(0.5, 0.1, 0.05), env_contacts=options.env_contacts
     )
-    data = plan_params_from_proto(request_for(SCENE.points[:60], TASK))
-    assert not {"cloud_filter", "segment", "object_hint"} & set(data)  # unset: the HTTP defaults
-    _, defaults = plan_params_to_domain(validate_plan_params(data))
+    params = plan_params_from_proto(request_for(SCENE.points[:60], TASK))
+    assert not {"cloud_filter", "segment", "object_hint"} & params.model_fields_set  # unset: the HTTP defaults
+    _, defaults = plan_params_to_domain(params)
     assert (defaults.cloud_filter, defaults.segment, defaults.object_hint) == ("robust", "none", None)
 
 
@@ -160,31 +136,23 @@ def test_bad_cloud_options_are_invalid_argument_naming_the_field(stub, extra, fi
 
 def test_no_object_found_maps_to_invalid_argument():
     from screwmetric.errors import NoObjectFoundError
-    from service.grpc.server import GRPC_CODES
+    from service.grpc.server import grpc_code
 
-    assert NoObjectFoundError("x").http_status == 422
-    assert GRPC_CODES[NoObjectFoundError("x").http_status] == grpc.StatusCode.INVALID_ARGUMENT
+    assert grpc_code(NoObjectFoundError("x")) == grpc.StatusCode.INVALID_ARGUMENT
 
 
 @pytest.mark.parametrize("report", ["scene", "plain"])
-def test_cloud_report_message_carries_every_field(report):
+def test_the_codec_carries_every_field_of_a_plan_body_both_ways(report):
+    """Body -> message -> bytes -> message -> body gives the body back, to the bit (None and [] too)."""
     from service.convert import plan_result_to_body
     from service.grpc.convert import plan_response_to_proto
+    from service.grpc.gen.screwgrasp.v1.wire_codec import message_to_body
     from tests.service.fakes import PLAIN_REPORT, SCENE_REPORT, plan_result
 
     body = plan_result_to_body(plan_result(SCENE_REPORT if report == "scene" else PLAIN_REPORT), "base")
-    msg = pb.PlanResponse.FromString(plan_response_to_proto(body).SerializeToString()).cloud
-    cloud = body["cloud"]
-    for name in CLOUD_SCALARS:
-        assert getattr(msg, name) == cloud[name], name
-    assert msg.HasField("noise_m") == (cloud["noise_m"] is not None)
-    assert msg.HasField("support_plane") == (cloud["support_plane"] is not None)
-    if report == "scene":
-        assert msg.noise_m == cloud["noise_m"]
-        plane = cloud["support_plane"]
-        assert list(msg.support_plane.normal) == plane["normal"]
-        assert (msg.support_plane.offset, msg.support_plane.points) == (plane["offset"], plane["points"])
-    assert {f.name for f in pb.CloudReport.DESCRIPTOR.fields} == set(cloud)
+    wire = pb.PlanResponse.FromString(plan_response_to_proto(body).SerializeToString())
+    assert message_to_body(wire) == body
+    assert {f.name for f in pb.CloudReport.DESCRIPTOR.fields} == set(body["cloud"])
 
 
 def test_table_scene_without_an_object_is_no_object_found(stub):
@@ -194,21 +162,3 @@ def test_table_scene_without_an_object_is_no_object_found(stub):
         stub.Plan(request_for(table_scene(), TASK, segment="auto", object_hint=[0.5, 0.1, 0.05]), timeout=30)
     assert info.value.code() == grpc.StatusCode.INVALID_ARGUMENT
     assert error_of(info.value)["code"] == "no_object_found"
-
-
-def test_grpc_cloud_report_equals_http(server, stub, real_clouds_dir):
-    points = load_cloud(real_clouds_dir / "domino_sugar_box.ply").points.astype(np.float32)
-    task = pivot_task(points.astype(np.float64))
-    reply = stub.Plan(request_for(points, task, cloud_filter="robust", segment="none"), timeout=30)
-    body = {
-        "points": points.astype(np.float64).tolist(),
-        "screw": {"axis": task.screw.l.tolist(), "point": task.edge_mid.tolist()},
-        "env_contacts": [{"point": list(e.point), "normal": list(e.normal)} for e in task.env],
-    }
-    http = httpx.post(f"{server.url}/v1/plan", json=body, timeout=30).json()["cloud"]
-    cloud = reply.cloud
-    for name in CLOUD_SCALARS:
-        assert getattr(cloud, name) == http[name], name
-    assert cloud.received == points.shape[0]
-    assert (cloud.noise_m if cloud.HasField("noise_m") else None) == http["noise_m"]
-    assert not cloud.HasField("support_plane") and http["support_plane"] is None

@@ -8,8 +8,10 @@ import httpx
 import numpy as np
 import pytest
 
-from screwgrasp.benchmarks.scenes import box_scene, pivot_task
 from screwmetric.geometry import load_cloud
+from screwmetric.geometry.pivot import pivot_task
+from screwmetric.geometry.synthetic import box_scene
+from service.errors import status_of
 from service.schemas import PlanResponse
 from service.settings import ServiceSettings
 from tests.conftest import running_server
@@ -187,11 +189,27 @@ def test_bearer_token(loaded_state):
         assert httpx.get(f"{url}/healthz").status_code == 200  # probes need no token
 
 
-def test_timeout_is_504(loaded_state):
+def test_timeout_is_504_and_deadline_exceeded_on_grpc_and_the_next_request_is_served(loaded_state):
+    """Both transports stop a plan at the service's limit the same way, and serve the next request."""
+    import grpc
+
+    from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
+    from service.grpc.gen.screwgrasp.v1 import planner_pb2_grpc as pb_grpc
+    from service.grpc.gen.screwgrasp.v1.wire_codec import body_to_message
+
     with running_server(ServiceSettings(request_timeout_s=0.0005), loaded_state) as running:
-        url = running.url
-        response = httpx.post(f"{url}/v1/plan", json=json_body(SCENE.points, TASK), timeout=30)
+        body = json_body(SCENE.points, TASK)
+        response = httpx.post(f"{running.url}/v1/plan", json=body, timeout=30)
         assert response.status_code == 504 and response.json()["error"]["code"] == "timeout"
+        request = body_to_message(
+            {**{k: v for k, v in body.items() if k != "points"}, "points": np.asarray(SCENE.points, "<f4").tobytes()},
+            pb.PlanRequest(),
+        )
+        with grpc.insecure_channel(running.grpc) as channel, pytest.raises(grpc.RpcError) as info:
+            pb_grpc.GraspPlannerStub(channel).Plan(request, timeout=30)
+        assert info.value.code() == grpc.StatusCode.DEADLINE_EXCEEDED
+        assert "timeout" in info.value.details()
+        assert httpx.get(f"{running.url}/healthz").status_code == 200
 
 
 def test_not_ready_until_the_network_is_loaded():
@@ -291,7 +309,7 @@ def test_bad_cloud_option_in_the_query_names_its_field(key, value):
     with pytest.raises(InvalidInputError) as info:
         params_from_query([*query_for(TASK), (key, value)])
     assert info.value.field is not None and info.value.field.split(".")[0] == key  # object_hint.2 for a NaN
-    assert info.value.http_status == 422
+    assert status_of(info.value).http == 422
 
 
 @pytest.mark.parametrize("encoding", ["json", "binary", "npy"])

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from screwgrasp.benchmarks.scenes import box_scene, pivot_task
 from screwmetric.errors import (
     DegenerateCloudError,
     InvalidInputError,
@@ -13,7 +12,9 @@ from screwmetric.errors import (
     TooFewPointsError,
 )
 from screwmetric.geometry import load_cloud, screw_from_axis_point, screw_from_plucker
+from screwmetric.geometry.pivot import pivot_task
 from screwmetric.geometry.se3 import invert, transform_points, validate_transform
+from screwmetric.geometry.synthetic import box_scene
 from service.planner.gripper import PANDA, box_corners, hand_boxes, points_in_hand
 from service.planner.pipeline import plan
 from service.planner.scoring import SocpScorer
@@ -204,3 +205,18 @@ def test_bad_options(scene, scorer):
     bad_env = (EnvContact((0.0, 0.0, 0.0), (0.0, 0.0, 2.0)),)
     with pytest.raises(InvalidInputError):
         plan(scene.points, scene.screw, PlanOptions(env_contacts=bad_env), scorer=scorer)
+
+
+def test_a_plan_past_its_deadline_stops_at_the_end_of_a_stage(scene, scorer):
+    import time
+
+    from screwmetric.errors import RequestTimeoutError
+
+    with pytest.raises(RequestTimeoutError, match="'validate' stage"):
+        plan(
+            scene.points, scene.screw, PlanOptions(env_contacts=scene.env), scorer=scorer, deadline=time.monotonic() - 1
+        )
+    result = plan(
+        scene.points, scene.screw, PlanOptions(env_contacts=scene.env), scorer=scorer, deadline=time.monotonic() + 60
+    )
+    assert result.poses

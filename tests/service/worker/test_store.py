@@ -3,6 +3,7 @@
 import pytest
 
 from screwmetric.errors import NotFoundError
+from service.errors import status_of
 from service.worker.store import EvaluationStore
 
 
@@ -35,4 +36,4 @@ def test_lifecycle_survives_reopening(tmp_path):
 def test_unknown_id(tmp_path):
     with pytest.raises(NotFoundError) as info:
         EvaluationStore(tmp_path / "e.sqlite3").get("nope")
-    assert info.value.http_status == 404
+    assert status_of(info.value).http == 404

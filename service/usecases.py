@@ -1,0 +1,68 @@
+"""The service's operations, one use case each, shared by every transport (HTTP, gRPC).
+
+A transport reads its request into validated wire parameters (:mod:`service.schemas`), calls the
+use case, and writes the body it returns: HTTP as JSON, gRPC through the generic codec. So both
+plan with the same readiness check, the same limits, the same deadline and the same body.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from screwmetric.errors import PayloadTooLargeError
+from screwmetric.socp import solve_fast, solve_reference
+from service.convert import metric_request_to_domain, metric_result_to_wire, plan_params_to_domain, plan_result_to_body
+from service.planner.pipeline import plan
+from service.schemas import MetricRequest, PlanParams
+from service.settings import ServiceSettings
+from service.state import ServiceState
+
+
+def deadline_for(settings: ServiceSettings, remaining_s: float | None = None) -> float:
+    """The ``time.monotonic()`` deadline of a request: the service's limit, or the caller's if sooner.
+
+    Args:
+        settings: ``request_timeout_s`` is the service's limit.
+        remaining_s: Seconds the caller still waits (a gRPC deadline), or ``None``.
+    """
+    limit = settings.request_timeout_s if remaining_s is None else min(settings.request_timeout_s, remaining_s)
+    return time.monotonic() + limit
+
+
+def plan_body(
+    state: ServiceState,
+    settings: ServiceSettings,
+    points: NDArray[np.float64],
+    params: PlanParams,
+    *,
+    deadline: float,
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """Plan: the response body (:class:`~service.schemas.PlanResponse` as plain data) and the stage timings.
+
+    Raises:
+        NotReadyError: the network is still loading.
+        PayloadTooLargeError: more than ``settings.max_points`` points.
+        RequestTimeoutError: the plan ran past ``deadline`` (it stops at the end of a stage).
+        ScrewGraspError: any of the planner's errors about the request.
+    """
+    ready = state.require_ready()
+    if points.shape[0] > settings.max_points:
+        raise PayloadTooLargeError(
+            f"{points.shape[0]} points is over the limit of {settings.max_points}; downsample the cloud",
+            field="points",
+        )
+    screw, options = plan_params_to_domain(params)
+    scorer = ready.scorer if options.scorer == "network" else None
+    result = plan(points, screw, options, scorer=scorer, deadline=deadline)
+    return plan_result_to_body(result, params.frame_id, params.bbox_method), result.timing_ms
+
+
+def metric_body(request: MetricRequest) -> dict[str, Any]:
+    """The SOCP metric of one contact pair: the :class:`~service.schemas.MetricResponse` body."""
+    instance, params = metric_request_to_domain(request)
+    solve = solve_reference if request.solver == "reference" else solve_fast
+    return metric_result_to_wire(solve(instance, params)).model_dump(mode="json")
