@@ -2,6 +2,7 @@
 
 import json
 import os
+import time
 
 import numpy as np
 import pytest
@@ -101,12 +102,17 @@ def test_fge_eval_json(real_clouds_dir, name):
 
 
 def test_bench_plan_json():
+    start = time.perf_counter()
     result = runner.invoke(app, ["bench", "plan", "--points", "2000", "--runs", "50", "--model", MODEL, "--json"])
+    elapsed_ms = (time.perf_counter() - start) * 1e3
     assert result.exit_code == 0, result.output
     body = json.loads(result.stdout)
     assert body["points"] == 2000 and body["runs"] == 50
-    assert body["p50_ms"] > 0 and body["p99_ms"] >= body["p50_ms"]
     assert set(body["stages_ms"]) >= {"condition", "box", "score", "region", "poses"}
+    # Milliseconds: half the 50 timed plans take at least the median, all within the command's
+    # wall time; and each stage is a part of its plan, so no stage's median exceeds the plan's.
+    assert 50 / 2 * body["p50_ms"] <= elapsed_ms
+    assert max(body["stages_ms"].values()) <= body["p50_ms"]
 
 
 @pytest.mark.parametrize("command", [["plan"], ["fge"], ["fge", "eval"], ["bench", "plan"]])
