@@ -11,7 +11,7 @@ from __future__ import annotations
 from locust import HttpUser, constant, task
 from screwgrasp_client.http import build_plan_request
 
-from screwgrasp.benchmarks.scenes import box_scene
+from screwmetric.geometry.synthetic import box_scene
 
 _SCENE = box_scene(n=20000, noise=0.001)
 _REQUEST = build_plan_request(

@@ -18,7 +18,7 @@ import time
 import numpy as np
 from screwgrasp_client import GraspClient, GrpcGraspClient
 
-from screwgrasp.benchmarks.scenes import box_scene
+from screwmetric.geometry.synthetic import box_scene
 
 
 def free_port() -> int:

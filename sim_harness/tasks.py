@@ -16,7 +16,8 @@ Tasks (angles are the commanded turn about the screw):
 
 * ``pivot``: about a bottom edge at one end of the box's long footprint axis, along the narrow
   axis (perpendicular to the faces the fingers touch), in the direction that lifts the centre of
-  mass; the edge's two ends are environment contacts (normal +z). 30 degrees, no lift.
+  mass; the edge's two ends are environment contacts (normal +z)
+  (:func:`screwmetric.geometry.pivot.pivot_edge` of face 0 or 1). 30 degrees, no lift.
 * ``pour``: about the long horizontal axis through a point 2 cm above the top centre. The object
   is lifted 5 cm first, then turned 90 degrees.
 * ``screw``: about the vertical axis through the box centre; lifted 3 cm, then turned 90 degrees.
@@ -34,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.obb import OrientedBox, gravity_aligned_box
+from screwmetric.geometry.pivot import pivot_edge
 
 Array = NDArray[np.float64]
 TaskName = Literal["pivot", "pour", "screw", "random"]
@@ -113,15 +115,14 @@ def make_task(
     Raises:
         InvalidInputError: an unknown task, or ``random`` without a generator.
     """
-    long_axis, narrow_axis, up = box.rotation.T
+    long_axis, _, up = box.rotation.T
     half = box.extents / 2
     if name == "pivot":
         if side is None:
             side = -1 if float(long_axis[:2] @ box.center[:2]) > 0 else 1
-        mid = box.center + side * long_axis * half[0] - up * half[2]
-        direction = narrow_axis if np.cross(narrow_axis, box.center - mid)[2] > 0 else -narrow_axis
-        ends = np.stack([mid - narrow_axis * half[1], mid + narrow_axis * half[1]])
-        return Task("pivot", direction, mid, np.deg2rad(30.0), 0.0, ends, np.tile([0.0, 0.0, 1.0], (2, 1)), box)
+        pivot = pivot_edge(box, 0 if side > 0 else 1)
+        angle, lift = np.deg2rad(30.0), 0.0
+        return Task("pivot", pivot.axis, pivot.edge_mid, angle, lift, pivot.env_points, pivot.env_normals, box)
     if name == "pour":
         return Task("pour", long_axis, box.center + up * (half[2] + 0.02), np.deg2rad(90.0), 0.05, box=box)
     if name == "screw":

@@ -13,6 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.obb import OrientedBox
+from screwmetric.geometry.pivot import pivot_edge
 from screwmetric.geometry.screw import Screw, screw_from_axis_point
 
 Array = NDArray[np.float64]
@@ -41,26 +43,21 @@ _NO_ENV = np.zeros((0, 3))
 
 
 def pivot_screw(extents: Array, edge: int) -> TaskScrew:
-    """Pivot about bottom edge ``edge`` of the cuboid.
+    """Pivot about bottom edge ``edge`` of the cuboid (:func:`screwmetric.geometry.pivot.pivot_edge`).
 
-    Edges: 0 at ``x = +dx/2`` and 1 at ``x = -dx/2`` (both along y, perpendicular to the contact
-    faces: the paper's v1 pivot), 2 at ``y = +dy/2`` and 3 at ``y = -dy/2`` (along x). The screw
-    passes through the edge's midpoint; its sign is the one that lifts the centre of mass, and the
-    edge's two ends are the environment contacts.
+    Edges are the vertical faces whose bottom edge turns: 0 at ``x = +dx/2`` and 1 at
+    ``x = -dx/2`` (both along y, perpendicular to the contact faces: the paper's v1 pivot), 2 at
+    ``y = +dy/2`` and 3 at ``y = -dy/2`` (along x). The screw passes through the edge's midpoint;
+    its sign is the one that lifts the centre of mass, and the edge's two ends are the
+    environment contacts.
+
+    Raises:
+        InvalidInputError: ``edge`` is not 0..3.
     """
-    dx, dy, dz = extents
-    if edge in (0, 1):
-        mid = np.array([dx / 2 if edge == 0 else -dx / 2, 0.0, -dz / 2])
-        along, half_len = np.array([0.0, 1.0, 0.0]), dy / 2
-    elif edge in (2, 3):
-        mid = np.array([0.0, dy / 2 if edge == 2 else -dy / 2, -dz / 2])
-        along, half_len = np.array([1.0, 0.0, 0.0]), dx / 2
-    else:
+    if edge not in range(4):
         raise InvalidInputError(f"pivot edge must be 0..3, got {edge}", field="edge")
-    lift = np.cross(along, -mid)[2]  # z-velocity of the centre of mass for a turn about +along
-    direction = along if lift > 0 else -along
-    ends = np.stack([mid - half_len * along, mid + half_len * along])
-    return TaskScrew("pivot", screw_from_axis_point(direction, mid), ends, np.tile([0.0, 0.0, 1.0], (2, 1)))
+    pivot = pivot_edge(OrientedBox(np.zeros(3), np.eye(3), np.asarray(extents, dtype=np.float64)), edge)
+    return TaskScrew("pivot", pivot.screw, pivot.env_points, pivot.env_normals)
 
 
 def _horizontal(rng: np.random.Generator) -> Array:

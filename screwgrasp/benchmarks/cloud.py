@@ -22,11 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from screwgrasp.benchmarks.scenes import SensorScene, sensor_scene
 from screwmetric.errors import ScrewGraspError
 from screwmetric.geometry.cloud_io import load_cloud
 from screwmetric.geometry.conditioning import condition_cloud
 from screwmetric.geometry.obb import fit_box
+from screwmetric.geometry.synthetic import SensorScene, sensor_scene
 from service.planner.pipeline import network_scorer, plan
 from service.planner.types import PlanOptions
 

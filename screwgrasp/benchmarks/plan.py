@@ -8,7 +8,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from screwgrasp.benchmarks.scenes import sensor_scene
+from screwmetric.geometry.synthetic import sensor_scene
 from service.planner.pipeline import network_scorer, plan
 from service.planner.types import CloudFilter, PlanOptions
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from screwgrasp.benchmarks.scenes import pivot_task
 from screwmetric.geometry.cloud_io import load_cloud
+from screwmetric.geometry.pivot import pivot_task
 from service.planner.fge import fge_trial
 from service.planner.pipeline import network_scorer
 from service.planner.types import PlanOptions

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from screwgrasp.benchmarks.scenes import box_scene
+from screwmetric.geometry.synthetic import box_scene
 from service.convert import cloud_to_wire
 from service.schemas import EnvContactIn, PlanParams, ScrewIn, TrialIn
 

@@ -5,8 +5,8 @@ import pytest
 from screwgrasp_client import GraspClient, GraspServiceError
 from screwgrasp_client.trials import make_trial, unpack_cloud, write_trial
 
-from screwgrasp.benchmarks.scenes import box_scene
-from service.convert import trial_to_domain
+from screwmetric.geometry.synthetic import box_scene
+from service.worker.convert import trial_to_domain
 from service.worker.trial import read_trial
 
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from screwgrasp.benchmarks.scenes import pivot_task
 from screwgrasp.cli import app
 from screwmetric.geometry import load_cloud
+from screwmetric.geometry.pivot import pivot_task
 from service.schemas import PlanResponse
 
 runner = CliRunner()

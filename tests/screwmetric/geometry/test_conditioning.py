@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from screwgrasp.benchmarks.scenes import sensor_scene
 from screwmetric.errors import NoObjectFoundError
 from screwmetric.geometry.conditioning import condition_cloud
 from screwmetric.geometry.outliers import density_outliers, detached_pieces, neighbourhood_density
 from screwmetric.geometry.segmentation import find_support_plane
+from screwmetric.geometry.synthetic import sensor_scene
 
 UP = np.array([0.0, 0.0, 1.0])
 

@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from screwgrasp.benchmarks.scenes import BoxScene, box_scene
+from screwmetric.geometry.synthetic import BoxScene, box_scene
 from service.planner.pipeline import network_scorer
 from service.planner.scoring import NetworkScorer
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from screwgrasp.benchmarks.scenes import pivot_task
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry import load_cloud
+from screwmetric.geometry.pivot import pivot_task
 from service.planner.fge import ETA_DIGITS, fge_scores, fge_trial
 from service.planner.scoring import SocpScorer
 from service.planner.types import PlanOptions

@@ -7,10 +7,11 @@ for the real clouds, the true size of the boxes (shared/data/real_clouds/README.
 import numpy as np
 import pytest
 
-from screwgrasp.benchmarks.scenes import box_scene, pivot_task, sensor_scene
 from screwmetric.errors import ObjectTooWideError
 from screwmetric.geometry.cloud_io import load_cloud
+from screwmetric.geometry.pivot import pivot_task
 from screwmetric.geometry.se3 import invert, transform_points
+from screwmetric.geometry.synthetic import box_scene, sensor_scene
 from service.planner.gripper import hand_boxes, points_in_hand
 from service.planner.pipeline import plan
 from service.planner.types import PlanOptions
