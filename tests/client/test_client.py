@@ -197,7 +197,16 @@ def test_grpc_client_maps_errors(server):
     with GrpcGraspClient(server.grpc) as client, pytest.raises(BadRequestError) as info:
         client.plan(np.zeros((10, 3)), screw_axis=(0, 0, 1), screw_point=(0, 0, 0))
     assert info.value.code == "too_few_points"
-    assert json.dumps(info.value.message)
+    # Word for word what HTTP answers to the same request, with the count and the minimum in it.
+    with GraspClient(server.url) as http, pytest.raises(BadRequestError) as over_http:
+        http.plan(np.zeros((10, 3)), screw_axis=(0, 0, 1), screw_point=(0, 0, 0))
+    grpc_error, http_error = info.value, over_http.value
+    assert (grpc_error.message, grpc_error.field, grpc_error.status) == (
+        http_error.message,
+        http_error.field,
+        http_error.status,
+    )
+    assert "has 10 points; at least 50 are needed" in grpc_error.message
 
 
 # --- cloud conditioning options and PlanResult.cloud ---------------------------------------------
