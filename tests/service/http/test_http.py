@@ -12,7 +12,7 @@ from screwmetric.geometry import load_cloud
 from screwmetric.geometry.pivot import pivot_task
 from screwmetric.geometry.synthetic import box_scene
 from service.errors import status_of
-from service.schemas import PlanResponse
+from service.schemas import PlanRequest, PlanResponse
 from service.settings import ServiceSettings
 from tests.conftest import running_server
 
@@ -252,8 +252,10 @@ def test_openapi_describes_the_bodies(client):
     spec = client.get("/openapi.json").json()
     content = spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]
     assert set(content) == {"application/json", "application/octet-stream", "application/x-npy"}
-    assert "PlanRequest" in spec["components"]["schemas"]
-    assert json.dumps(spec)  # serialisable
+    # The documented JSON body is the schema the route validates with, field for field.
+    documented = spec["components"]["schemas"]["PlanRequest"]
+    assert set(documented["properties"]) == set(PlanRequest.model_fields)
+    assert set(documented["required"]) == {n for n, f in PlanRequest.model_fields.items() if f.is_required()}
 
 
 # --- cloud conditioning options (cloud_filter, segment, object_hint) and the cloud report -------
