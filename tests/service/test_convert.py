@@ -154,7 +154,9 @@ def test_numpy_counts_become_plain_numbers():
     report = dataclasses.replace(SCENE_REPORT, kept=np.int64(3905), noise=np.float64(0.00093))
     body = cloud_report_to_body(report)
     assert type(body["kept"]) is int and type(body["noise_m"]) is float
-    assert json.dumps(body)
+    # The standard library writes them (it refuses numpy scalars), and the values come back.
+    back = json.loads(json.dumps(body))
+    assert back["kept"] == 3905 and back["noise_m"] == 0.00093
 
 
 def test_plan_body_carries_the_cloud_and_is_a_plan_response():
