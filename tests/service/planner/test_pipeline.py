@@ -1,5 +1,7 @@
 """The planner: region, poses, collisions, bad input (DESIGN.md sections 2 and 9)."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -88,13 +90,19 @@ def test_collision_check_refuses_a_pose_through_the_object(scene, scorer):
 
 
 def test_certify_gives_socp_results_at_the_pose_contacts(scene, scorer):
+    start = time.perf_counter()
     result = plan(
         scene.points, scene.screw, PlanOptions(env_contacts=scene.env, certify=True, max_poses=5), scorer=scorer
     )
+    elapsed_ms = (time.perf_counter() - start) * 1e3
     for pose in result.poses:
         assert pose.certificate is not None and pose.certificate.status.is_feasible
         assert pose.certificate.eta > 0
-    assert result.timing_ms["certify"] > 0
+    # Milliseconds: the stages are disjoint parts of the call, so they add up to no more than its
+    # total, itself within the call's wall time; certifying solves one SOCP a pose, none in 10 us.
+    stages = {k: v for k, v in result.timing_ms.items() if k != "total"}
+    assert sum(stages.values()) <= result.timing_ms["total"] <= elapsed_ms
+    assert stages["certify"] >= 0.01 * len(result.poses)
 
 
 def test_grid_region_and_point_scores(scene, scorer):
