@@ -7,10 +7,9 @@ import binascii
 from typing import Any
 
 import numpy as np
-import pydantic
 from numpy.typing import NDArray
 
-from screwmetric.errors import InvalidInputError, InvalidPointsError, InvalidScrewError
+from screwmetric.errors import InvalidPointsError, InvalidScrewError
 from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
 from screwmetric.geometry.se3 import pose_from_matrix
@@ -20,29 +19,12 @@ from service.planner.gripper import Gripper
 from service.planner.types import EnvContact, GridCells, PlanOptions, PlanResult
 from service.schemas import (
     CloudIn,
-    ErrorOut,
-    EvaluationOut,
-    FgeOut,
     MetricRequest,
     MetricResponse,
     PlanParams,
     PlanResponse,
     ScrewIn,
-    TrialIn,
 )
-from service.worker.store import Evaluation
-from service.worker.trial import Trial
-
-
-def error_from_validation(exc: pydantic.ValidationError) -> InvalidInputError:
-    """The project's error for pydantic's first validation error, naming its field."""
-    first = exc.errors()[0]
-    field = ".".join(str(part) for part in first.get("loc", ()) if part != "body") or None
-    kind = first.get("type", "")
-    message = first.get("msg", "invalid value")
-    if kind == "extra_forbidden":
-        message = "unknown field; remove it (see the OpenAPI schema at /docs)"
-    return InvalidInputError(f"{field or 'request'}: {message}", field=field)
 
 
 def metric_request_to_domain(request: MetricRequest) -> tuple[GraspInstance, MetricParams]:
@@ -277,39 +259,3 @@ def cloud_to_domain(cloud: CloudIn) -> NDArray[np.float64]:
             f"cloud.count is {cloud.count} but cloud.data holds {points.shape[0]} points", field="cloud.count"
         )
     return points
-
-
-def trial_to_domain(trial: TrialIn) -> Trial:
-    """The decoded :class:`~service.worker.trial.Trial` of a trial document."""
-    screw, options = plan_params_to_domain(trial.plan)
-    return Trial(
-        trial_id=trial.trial_id,
-        object=trial.object,
-        task=trial.task,
-        seed=trial.seed,
-        source=trial.source,
-        points=cloud_to_domain(trial.cloud),
-        frame_id=trial.plan.frame_id,
-        screw=screw,
-        options=options,
-        response=trial.response,
-        meta=dict(trial.meta),
-    )
-
-
-def evaluation_to_body(evaluation: Evaluation) -> dict[str, Any]:
-    """The ``GET /v1/evaluations/{id}`` body (an :class:`~service.schemas.EvaluationOut`)."""
-    return EvaluationOut(
-        id=evaluation.id,
-        status=evaluation.status,
-        trial_id=evaluation.trial_id,
-        object=evaluation.object,
-        task=evaluation.task,
-        k=evaluation.k,
-        m=evaluation.m,
-        backend=evaluation.backend,
-        submitted_at=evaluation.submitted_at,
-        finished_at=evaluation.finished_at,
-        result=None if evaluation.result is None else FgeOut.model_validate(evaluation.result),
-        error=None if evaluation.error is None else ErrorOut.model_validate(evaluation.error),
-    ).model_dump(mode="json")

@@ -39,7 +39,7 @@ def reported_errors(as_json: bool) -> Iterator[None]:
     try:
         yield
     except pydantic.ValidationError as exc:
-        from service.convert import error_from_validation
+        from service.validation import error_from_validation
 
         _report(error_from_validation(exc), as_json)
     except ScrewGraspError as exc:

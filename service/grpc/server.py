@@ -23,7 +23,7 @@ from grpc_reflection.v1alpha import reflection
 
 from screwmetric.errors import InvalidInputError, ScrewGraspError
 from service.auth import check_bearer
-from service.convert import error_from_validation, points_from_bytes
+from service.convert import points_from_bytes
 from service.errors import status_of
 from service.grpc.convert import (
     metric_request_from_proto,
@@ -36,6 +36,7 @@ from service.grpc.gen.screwgrasp.v1 import planner_pb2_grpc as pb_grpc
 from service.settings import ServiceSettings
 from service.state import ServiceState
 from service.usecases import deadline_for, metric_body, plan_body
+from service.validation import error_from_validation
 
 log = logging.getLogger("screwgrasp.grpc")
 T = TypeVar("T")

@@ -21,13 +21,14 @@ from fastapi.middleware.cors import CORSMiddleware
 from starlette.responses import Response
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from screwmetric.errors import InvalidInputError, ScrewGraspError
+from screwmetric.errors import ScrewGraspError
 from service.http.logs import configure_json_logging
 from service.http.metrics import ServiceMetrics
 from service.http.responses import error_response, json_response
 from service.http.routes import OPENAPI_COMPONENTS, router
 from service.settings import ServiceSettings
 from service.state import ServiceState
+from service.validation import error_from_validation
 from service.worker.queue import EvaluationQueue
 from service.worker.store import EvaluationStore
 
@@ -148,9 +149,7 @@ def create_app(
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> Response:
-        first = exc.errors()[0] if exc.errors() else {}
-        field = ".".join(str(p) for p in first.get("loc", ()) if p not in ("body", "query")) or None
-        return error_response(InvalidInputError(f"{field or 'request'}: {first.get('msg', 'invalid')}", field=field))
+        return error_response(error_from_validation(exc.errors()))
 
     @app.exception_handler(Exception)
     async def unexpected(request: Request, exc: Exception) -> Response:

@@ -26,8 +26,9 @@ from screwmetric.errors import (
     PayloadTooLargeError,
     UnsupportedMediaTypeError,
 )
-from service.convert import error_from_validation, points_from_bytes
+from service.convert import points_from_bytes
 from service.schemas import PlanParams, PlanRequest, plan_option_names
+from service.validation import error_from_validation
 
 PLAN_MEDIA_TYPES = ("application/json", "application/octet-stream", "application/x-npy")
 #: Query key -> field of ``screw`` (``x,y,z``).

@@ -12,7 +12,6 @@ from starlette.concurrency import run_in_threadpool
 from starlette.responses import Response
 
 from screwmetric.errors import PayloadTooLargeError, RequestTimeoutError, UnsupportedMediaTypeError
-from service.convert import error_from_validation, evaluation_to_body
 from service.http.bodies import PLAN_MEDIA_TYPES, media_type, parse_plan, read_body
 from service.http.deps import get_evaluations, get_metrics, get_settings, get_state, require_token
 from service.http.metrics import ServiceMetrics
@@ -28,6 +27,8 @@ from service.schemas import (
 from service.settings import ServiceSettings
 from service.state import ServiceState
 from service.usecases import deadline_for, metric_body, plan_body
+from service.validation import error_from_validation
+from service.worker.convert import evaluation_to_body
 from service.worker.queue import EvaluationQueue
 
 router = APIRouter()

@@ -17,8 +17,8 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 from screwmetric.errors import InvalidInputError
-from service.convert import trial_to_domain
 from service.schemas import EvaluationRequest
+from service.worker.convert import trial_to_domain
 from service.worker.store import Evaluation, EvaluationStore
 from service.worker.tasks import evaluate_trial
 

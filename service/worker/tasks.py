@@ -14,9 +14,9 @@ import time
 from typing import Any
 
 from screwmetric.errors import ScrewGraspError
-from service.convert import trial_to_domain
 from service.planner.fge import fge_trial
 from service.planner.pipeline import network_scorer
+from service.worker.convert import trial_to_domain
 from service.worker.trial import parse_trial
 
 #: Draws averaged for the random baseline of every trial.

@@ -19,6 +19,7 @@ from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.screw import Screw
 from service.planner.types import PlanOptions
 from service.schemas import TrialIn
+from service.validation import error_from_validation
 
 Array = NDArray[np.float64]
 
@@ -75,9 +76,7 @@ def parse_trial(text: str | bytes, name: str = "trial") -> TrialIn:
     try:
         return TrialIn.model_validate_json(text)
     except pydantic.ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or None
-        raise InvalidInputError(f"{name}: {where or 'document'}: {first['msg']}", field=where) from exc
+        raise error_from_validation(exc, document=name) from exc
 
 
 def read_trial(path: str | Path) -> TrialIn:

@@ -98,8 +98,8 @@ def test_cloud_options_reach_plan_options_from_json():
     ],
 )
 def test_bad_cloud_options_name_their_field(extra, field):
-    from service.convert import error_from_validation
     from service.schemas import PlanRequest
+    from service.validation import error_from_validation
 
     with pytest.raises(pydantic.ValidationError) as info:
         PlanRequest.model_validate({**PLAN, **extra})

@@ -8,10 +8,10 @@ from typing import Any
 import pytest
 
 from screwgrasp.benchmarks.trials import synthetic_trial
-from service.convert import trial_to_domain
 from service.planner.fge import fge_trial
 from service.planner.pipeline import network_scorer
 from service.schemas import TrialIn
+from service.worker.convert import trial_to_domain
 from service.worker.tasks import RANDOM_DRAWS
 from service.worker.trial import write_trial
 
