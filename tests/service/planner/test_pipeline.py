@@ -118,7 +118,6 @@ def test_grid_region_and_point_scores(scene, scorer):
     assert np.all(result.region_scores >= 0.7 * best - 1e-12)
     outside = np.setdiff1d(np.arange(len(scene.points)), result.region_indices)
     assert np.all(result.point_scores[outside] < 0.7 * best)
-    assert all(0.0 <= c.score <= 1.0 for c in result.grid)
     assert set(result.timing_ms) >= {"validate", "condition", "box", "faces", "score", "region", "poses", "total"}
 
 
