@@ -8,10 +8,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from screwgrasp_client.trials import write_trial
+
 from screwgrasp.benchmarks.trials import synthetic_trial
 from service.worker.batch import run_batch
 from service.worker.tasks import evaluate_trial
-from service.worker.trial import write_trial
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,8 @@ def run_fge_benchmark(
         docs = []
         for i in range(trials):
             trial = synthetic_trial(i, seed=seed, points=points, task="pivot" if i % 2 else "random")
-            docs.append(write_trial(trials_dir / f"{trial.trial_id}.json", trial).read_bytes())
+            path = write_trial(trials_dir / f"{trial.trial_id}.json", trial.model_dump(mode="json", exclude_none=True))
+            docs.append(path.read_bytes())
         evaluate_trial(docs[0])  # load the network once before timing
         times = []
         for doc in docs:

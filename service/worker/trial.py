@@ -6,7 +6,6 @@ worker evaluates (points as an array, the screw and planner options validated).
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -83,16 +82,6 @@ def read_trial(path: str | Path) -> TrialIn:
     """Read and validate one trial file."""
     p = Path(path)
     return parse_trial(p.read_bytes(), p.name)
-
-
-def write_trial(path: str | Path, trial: TrialIn) -> Path:
-    """Write a trial file atomically (a temporary file, then a rename); returns the path."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(trial.model_dump_json(exclude_none=True) + "\n")
-    os.replace(tmp, p)
-    return p
 
 
 def list_trials(directory: str | Path) -> list[Path]:

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from screwgrasp_client.trials import write_trial
 
 from screwgrasp.benchmarks.trials import synthetic_trial
 from service.planner.fge import fge_trial
@@ -13,7 +14,6 @@ from service.planner.pipeline import network_scorer
 from service.schemas import TrialIn
 from service.worker.convert import trial_to_domain
 from service.worker.tasks import RANDOM_DRAWS
-from service.worker.trial import write_trial
 
 N_TRIALS = 6
 
@@ -22,7 +22,7 @@ def make_trials(directory: Path, n: int = N_TRIALS, points: int = 1500) -> list[
     """Write ``n`` seeded synthetic trials (pivots and random screws) into ``directory``."""
     trials = [synthetic_trial(i, seed=3, points=points, task="pivot" if i % 2 else "random") for i in range(n)]
     for t in trials:
-        write_trial(directory / f"{t.trial_id}.json", t)
+        write_trial(directory / f"{t.trial_id}.json", t.model_dump(mode="json", exclude_none=True))
     return trials
 
 

@@ -4,17 +4,18 @@ import json
 
 import numpy as np
 import pytest
+from screwgrasp_client.trials import write_trial
 
 from screwgrasp.benchmarks.trials import synthetic_trial
 from screwmetric.errors import InvalidInputError, InvalidPointsError
 from service.convert import cloud_to_domain, cloud_to_wire
 from service.worker.convert import trial_to_domain
-from service.worker.trial import list_trials, read_trial, write_trial
+from service.worker.trial import list_trials, read_trial
 
 
 def test_round_trip_keeps_the_cloud_screw_and_names(tmp_path):
     trial = synthetic_trial(1, seed=5, points=800, task="pivot")
-    path = write_trial(tmp_path / "a.json", trial)
+    path = write_trial(tmp_path / "a.json", trial.model_dump(mode="json", exclude_none=True))  # as a robot writes it
     back = read_trial(path)
     assert back == trial
     domain = trial_to_domain(back)
