@@ -43,6 +43,23 @@ class FaceGrid(NamedTuple):
         return int(self.xs.shape[0]), int(self.zs.shape[0])
 
 
+def cell_centres(xs: Array, zs: Array, cells: NDArray[np.int64]) -> Array:
+    """Centres ``(x, z)`` of the cells ``(ci, cj)`` of a grid with nodes ``xs`` and ``zs``.
+
+    Cell ``(i, j)`` spans the nodes ``xs[i]..xs[i + 1]`` and ``zs[j]..zs[j + 1]``.
+
+    Args:
+        xs: Node coordinates along x, shape (nx,), metres.
+        zs: Node coordinates along z, shape (nz,), metres.
+        cells: Shape (M, 2), ``0 <= ci < nx - 1``, ``0 <= cj < nz - 1``.
+
+    Returns:
+        Shape (M, 2), metres.
+    """
+    ci, cj = cells[:, 0], cells[:, 1]
+    return np.stack([0.5 * (xs[ci] + xs[ci + 1]), 0.5 * (zs[cj] + zs[cj + 1])], axis=1)
+
+
 def face_grid(extents: ArrayLike, pitch: float) -> FaceGrid:
     """Regular antipodal grid over the ``+-y`` faces of a box.
 

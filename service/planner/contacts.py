@@ -32,6 +32,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from screwmetric.geometry.grid import cell_centres
+
 Array = NDArray[np.float64]
 
 #: The surface layer reaches at least this far in from the 10th-percentile point, metres ...
@@ -127,11 +129,10 @@ def cell_contacts(
     m = cells.shape[0]
     half_y = float(half_extents[1])
     n_z = zs.shape[0] - 1
-    cx = 0.5 * (xs[cells[:, 0]] + xs[cells[:, 0] + 1])
-    cz = 0.5 * (zs[cells[:, 1]] + zs[cells[:, 1] + 1])
+    centre = cell_centres(xs, zs, cells)
     contacts = np.empty((m, 2, 3))
-    contacts[:, :, 0] = cx[:, None]
-    contacts[:, :, 2] = cz[:, None]
+    contacts[:, :, 0] = centre[:, None, 0]
+    contacts[:, :, 2] = centre[:, None, 1]
     contacts[:, 0, 1], contacts[:, 1, 1] = -half_y, half_y
     measured = np.zeros((m, 2), dtype=bool)
     if m == 0 or local.shape[0] == 0:
@@ -296,7 +297,7 @@ def contacts_and_slopes(
     # tangent is ``x / r``. So a cell leans at least twice the secant from the crest to any cell
     # between, the largest of them (a cell that rises past the crest is noise, or a stray).
     outward = np.abs(inner)
-    centres = 0.5 * (xs[:-1] + xs[1:])
+    centres = cell_centres(xs, zs, np.stack([np.arange(n_x), np.zeros(n_x, dtype=np.int64)], axis=1))[:, 0]
     crest = np.argmin(np.where(np.isfinite(outward), np.abs(centres)[:, None, None], np.inf), axis=0)  # (R, 2)
     has = np.asarray(np.isfinite(outward).any(axis=0))  # (R, 2)
     top = np.take_along_axis(outward, crest[None], axis=0)  # (1, R, 2)

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from models.registry import DEFAULT_MODEL, load_model
+from screwmetric.geometry.grid import cell_centres
 from screwmetric.geometry.screw import Screw
 from screwmetric.geometry.se3 import transform_points
 from screwmetric.socp.fast import solve_batch
@@ -151,8 +152,10 @@ def _grid_cells(face_plans: list[FacePlan], include_all: bool) -> GridCells:
         ci, cj = np.meshgrid(np.arange(xs.shape[0] - 1), np.arange(zs.shape[0] - 1), indexing="ij")
         keep = np.ones_like(fp.occupied) if include_all else fp.occupied
         ci, cj = ci[keep], cj[keep]
-        centres = np.stack([0.5 * (xs[ci] + xs[ci + 1]), np.zeros(ci.shape[0]), 0.5 * (zs[cj] + zs[cj + 1])], axis=1)
-        centres = transform_points(fp.faces.frame.transform(), centres)
+        xz = cell_centres(xs, zs, np.stack([ci, cj], axis=1))
+        centres = transform_points(
+            fp.faces.frame.transform(), np.stack([xz[:, 0], np.zeros(ci.shape[0]), xz[:, 1]], axis=1)
+        )
         parts.append((np.full(ci.shape[0], k), ci, cj, fp.cell_scores[ci, cj], fp.occupied[ci, cj], centres))
     faces, ci, cj, scores, occupied, centres = (np.concatenate(column) for column in zip(*parts, strict=True))
     return GridCells(faces.astype(np.int64), ci.astype(np.int64), cj.astype(np.int64), scores, occupied, centres)
