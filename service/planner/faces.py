@@ -40,31 +40,59 @@ HAND_CHECK_POINTS = 8000
 SUPPORT_GAP = 0.02
 
 
-@dataclass
+@dataclass(frozen=True)
 class FacePlan:
-    """Working state of one candidate face pair."""
+    """One candidate face pair, built whole: its frame, grid, task and the cloud projected on it.
+
+    Attributes:
+        faces: The pair, its frame {O} and grid shape.
+        to_object: ``T_O,request``, shape (4, 4).
+        screw: The task screw in {O}.
+        env_points: Environment contacts in {O}, shape (E, 3), metres.
+        env_normals: Their inward normals in {O}, shape (E, 3).
+        grid: The antipodal grid of contact pairs.
+        local: The kept cloud in {O}, shape (M, 3), metres.
+        point_cells: Each point's cell ``(ci, cj)``, shape (M, 2).
+        occupied: Whether any point projects into each cell, shape (nx - 1, nz - 1).
+        scene_local: Points of the scene's other objects in {O}, shape (K, 3).
+        cell_scores: The cells' scores in [0, 1], shape (nx - 1, nz - 1), once scored
+            (:meth:`scored`; ``None`` before).
+    """
 
     faces: ContactFaces
-    to_object: Array  # T_O,request
-    screw: Screw  # in {O}
+    to_object: Array
+    screw: Screw
     env_points: Array
     env_normals: Array
     grid: FaceGrid
-    raw: Array  # scores of the grid nodes
-    cell_scores: Array = field(default_factory=lambda: np.zeros((0, 0)))  # (nx - 1, nz - 1)
-    occupied: NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
-    point_cells: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
-    local: Array = field(default_factory=lambda: np.zeros((0, 3)))  # cloud in {O}
-    scene_local: Array = field(default_factory=lambda: np.zeros((0, 3)))  # other objects in {O}
-    _occupancy: OccupancyGrid | None = None
-    _scene_occupancy: OccupancyGrid | None = None
-    _envelope: SurfaceEnvelope | None = None
+    local: Array
+    point_cells: NDArray[np.int64]
+    occupied: NDArray[np.bool_]
+    scene_local: Array
+    cell_scores: Array | None = None
+    _derived: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def scored(self, cell_scores: Array) -> FacePlan:
+        """This pair with its cells' scores (the derived hand-check structures carried over)."""
+        return replace(self, cell_scores=cell_scores)
+
+    @property
+    def scores(self) -> Array:
+        """The cells' scores, shape (nx - 1, nz - 1).
+
+        Raises:
+            ValueError: the pair is not scored yet (a planner bug, not a request error).
+        """
+        if self.cell_scores is None:
+            raise ValueError("the face pair is not scored yet: call scored() first")
+        return self.cell_scores
 
     def envelope(self) -> SurfaceEnvelope:
         """How far out the cloud reaches on each side over the face (built on first use)."""
-        if self._envelope is None:
-            self._envelope = SurfaceEnvelope(self._sparse(), 0.5 * self.faces.frame.extents)
-        return self._envelope
+        if "envelope" not in self._derived:
+            self._derived["envelope"] = SurfaceEnvelope(self._sparse(), 0.5 * self.faces.frame.extents)
+        envelope: SurfaceEnvelope = self._derived["envelope"]
+        return envelope
 
     def _sparse(self) -> Array:
         """At most :data:`HAND_CHECK_POINTS` of the cloud in {O}, a fixed stride through it.
@@ -76,30 +104,31 @@ class FacePlan:
 
     def occupancy(self, voxel: float) -> OccupancyGrid:
         """The cloud's voxel occupancy in {O} (built on first use)."""
-        if self._occupancy is None:
+        key = ("occupancy", voxel)
+        if key not in self._derived:
             half = 0.5 * self.faces.frame.extents
-            self._occupancy = OccupancyGrid(self._sparse(), -half, half, voxel)
-        return self._occupancy
+            self._derived[key] = OccupancyGrid(self._sparse(), -half, half, voxel)
+        grid: OccupancyGrid = self._derived[key]
+        return grid
 
     def scene_occupancy(self, voxel: float) -> OccupancyGrid | None:
         """Occupancy of the other objects of a scene crop in {O}, within the hand's reach (or ``None``)."""
         if self.scene_local.shape[0] == 0:
             return None
-        if self._scene_occupancy is None:
+        key = ("scene", voxel)
+        if key not in self._derived:
             reach = 0.5 * self.faces.frame.extents + SCENE_REACH
             near = np.all(np.abs(self.scene_local) <= reach, axis=1)
-            self._scene_occupancy = OccupancyGrid(self.scene_local[near], -reach, reach, voxel)
-        return self._scene_occupancy
+            self._derived[key] = OccupancyGrid(self.scene_local[near], -reach, reach, voxel)
+        grid: OccupancyGrid = self._derived[key]
+        return grid
 
 
-def _candidate_faces(box: OrientedBox, up: Array, options: PlanOptions) -> list[ContactFaces]:
+def _candidate_faces(box: OrientedBox, up: Array, options: PlanOptions) -> list[OrientedBox]:
+    """The frames {O} of the face pairs (about each horizontal box axis) that fit the gripper."""
     frames = [object_frame(box, up, axis) for axis in (0, 1)]
     widths = [float(f.extents[1]) for f in frames]
-    fits = [
-        ContactFaces(axis, f, w, (0, 0))
-        for axis, (f, w) in enumerate(zip(frames, widths, strict=True))
-        if w + options.fit_margin <= options.gripper.max_opening
-    ]
+    fits = [f for f, w in zip(frames, widths, strict=True) if w + options.fit_margin <= options.gripper.max_opening]
     if not fits:
         raise ObjectTooWideError(
             f"the object is too wide for the gripper: its narrowest horizontal side is {min(widths):.3f} m, and "
@@ -123,18 +152,18 @@ def _env_in_object(options: PlanOptions, to_object: Array) -> tuple[Array, Array
     return transform_points(to_object, points), (normals / norms[:, None]) @ to_object[:3, :3].T
 
 
-def _project(fp: FacePlan, points: Array) -> None:
-    """Project the cloud onto the faces: its cell per point, the occupied cells."""
-    local = transform_points(fp.to_object, points)
-    xs, zs = fp.grid.xs, fp.grid.zs
+def _project(grid: FaceGrid, to_object: Array, points: Array) -> tuple[Array, NDArray[np.int64], NDArray[np.bool_]]:
+    """The cloud projected on a pair's faces: ``(local, point_cells, occupied)`` (see :class:`FacePlan`)."""
+    local = transform_points(to_object, points)
+    xs, zs = grid.xs, grid.zs
     ci = np.clip(np.floor((local[:, 0] - xs[0]) / (xs[1] - xs[0])).astype(np.int64), 0, xs.shape[0] - 2)
     cj = np.clip(np.floor((local[:, 2] - zs[0]) / (zs[1] - zs[0])).astype(np.int64), 0, zs.shape[0] - 2)
     occupied = np.zeros((xs.shape[0] - 1, zs.shape[0] - 1), dtype=bool)
     occupied[ci, cj] = True
-    fp.local, fp.point_cells, fp.occupied = local, np.stack([ci, cj], axis=1), occupied
+    return local, np.stack([ci, cj], axis=1), occupied
 
 
-@dataclass
+@dataclass(frozen=True)
 class PlanSetup:
     """The score-independent part of a plan.
 
@@ -156,7 +185,7 @@ class PlanSetup:
     indices: NDArray[np.int64]
     received: int
     box: OrientedBox
-    faces: list[FacePlan]
+    faces: tuple[FacePlan, ...]
     cloud: CloudReport
     timing_ms: dict[str, float]
 
@@ -234,17 +263,28 @@ def prepare(
     cloud = replace(conditioned.report, estimator=fit.estimator, noise=fit.noise)
     lap("box")
     face_plans: list[FacePlan] = []
-    for k, candidate in enumerate(_candidate_faces(box, up, opts)):
-        to_object = invert(candidate.frame.transform())
+    for k, frame in enumerate(_candidate_faces(box, up, opts)):
+        to_object = invert(frame.transform())
         env_p, env_n = _env_in_object(opts, to_object)
-        grid = face_grid(candidate.frame.extents, opts.grid_pitch)
-        faces = ContactFaces(k, candidate.frame, candidate.width, grid.shape)
-        fp = FacePlan(faces, to_object, transform_screw(to_object, screw), env_p, env_n, grid, np.zeros(0))
-        fp.scene_local = transform_points(to_object, conditioned.scene)
-        _project(fp, kept)
-        face_plans.append(fp)
+        grid = face_grid(frame.extents, opts.grid_pitch)
+        faces = ContactFaces(k, frame, float(frame.extents[1]), grid.shape)
+        local, point_cells, occupied = _project(grid, to_object, kept)
+        face_plans.append(
+            FacePlan(
+                faces,
+                to_object,
+                transform_screw(to_object, screw),
+                env_p,
+                env_n,
+                grid,
+                local,
+                point_cells,
+                occupied,
+                transform_points(to_object, conditioned.scene),
+            )
+        )
     lap("faces")
-    return PlanSetup(kept, conditioned.indices, pts.shape[0], box, face_plans, cloud, timing)
+    return PlanSetup(kept, conditioned.indices, pts.shape[0], box, tuple(face_plans), cloud, timing)
 
 
 def score_cells(setup: PlanSetup, scorer: PairScorer) -> list[Array]:

@@ -88,20 +88,18 @@ def plan(
     if scorer is None:
         scorer = network_scorer() if opts.scorer == "network" else SocpScorer(opts.params)
     setup = prepare(points, screw, opts, deadline=deadline)
-    face_plans = setup.faces
     timing.update(setup.timing_ms)
     tick = time.perf_counter()
 
-    for fp, cells in zip(face_plans, score_cells(setup, scorer), strict=True):
-        fp.cell_scores = cells
+    face_plans = [fp.scored(cells) for fp, cells in zip(setup.faces, score_cells(setup, scorer), strict=True)]
     lap("score")
 
     kept_scores = np.full(setup.points.shape[0], -np.inf)
     for fp in face_plans:
-        kept_scores = np.maximum(kept_scores, fp.cell_scores[fp.point_cells[:, 0], fp.point_cells[:, 1]])
+        kept_scores = np.maximum(kept_scores, fp.scores[fp.point_cells[:, 0], fp.point_cells[:, 1]])
     point_scores = np.full(setup.received, -np.inf)
     point_scores[setup.indices] = kept_scores
-    best = max(float(fp.cell_scores[fp.occupied].max()) for fp in face_plans)
+    best = max(float(fp.scores[fp.occupied].max()) for fp in face_plans)
     cut = opts.threshold * best
     region = setup.indices[kept_scores >= cut]
     lap("region")
@@ -113,7 +111,7 @@ def plan(
         poses = _certify(poses, face_plans, opts)
     lap("certify")
 
-    best_fp = max(face_plans, key=lambda fp: float(fp.cell_scores[fp.occupied].max()))
+    best_fp = max(face_plans, key=lambda fp: float(fp.scores[fp.occupied].max()))
     grid_cells = _grid_cells(face_plans, opts.include_grid)
     timing["total"] = (time.perf_counter() - t0) * 1e3
     return PlanResult(
@@ -156,6 +154,6 @@ def _grid_cells(face_plans: list[FacePlan], include_all: bool) -> GridCells:
         centres = transform_points(
             fp.faces.frame.transform(), np.stack([xz[:, 0], np.zeros(ci.shape[0]), xz[:, 1]], axis=1)
         )
-        parts.append((np.full(ci.shape[0], k), ci, cj, fp.cell_scores[ci, cj], fp.occupied[ci, cj], centres))
+        parts.append((np.full(ci.shape[0], k), ci, cj, fp.scores[ci, cj], fp.occupied[ci, cj], centres))
     faces, ci, cj, scores, occupied, centres = (np.concatenate(column) for column in zip(*parts, strict=True))
     return GridCells(faces.astype(np.int64), ci.astype(np.int64), cj.astype(np.int64), scores, occupied, centres)

@@ -66,11 +66,11 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
     parts = []
     for k, fp in enumerate(face_plans):
         if rng is None:  # "cells": argwhere lists each cell once
-            cells = np.argwhere(fp.occupied & (fp.cell_scores >= cut))
+            cells = np.argwhere(fp.occupied & (fp.scores >= cut))
             xz = None
             unique, inverse = cells, np.arange(cells.shape[0])
         else:
-            scores = fp.cell_scores[fp.point_cells[:, 0], fp.point_cells[:, 1]]
+            scores = fp.scores[fp.point_cells[:, 0], fp.point_cells[:, 1]]
             picked = rng.permutation(np.flatnonzero(scores >= cut))[: 4 * opts.max_poses]
             cells, xz = fp.point_cells[picked], fp.local[picked][:, [0, 2]]
             unique, inverse = np.unique(cells, axis=0, return_inverse=True)
@@ -93,7 +93,7 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
             contacts[:, :, 0] = xz[:, None, 0]
             contacts[:, :, 2] = xz[:, None, 1]
         centre = contacts.mean(axis=1)
-        parts.append((fp.cell_scores[cells[:, 0], cells[:, 1]], np.full(cells.shape[0], k), centre, contacts))
+        parts.append((fp.scores[cells[:, 0], cells[:, 1]], np.full(cells.shape[0], k), centre, contacts))
     if not parts:
         empty = np.zeros(0)
         return _Candidates(empty, np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 2, 3)), empty)

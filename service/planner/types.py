@@ -121,7 +121,9 @@ class ContactFaces:
     """One candidate pair of contact faces and its object frame.
 
     Attributes:
-        index: 0 or 1: which horizontal box axis is the face normal.
+        index: The pair's place among those that fit the gripper (0, or 0 and 1): what
+            :attr:`GridCell.faces` and :attr:`GraspPose.faces` refer to. Which box axis is its
+            normal is ``frame``'s y axis, not this index.
         frame: The box as {O} for this pair (``frame.transform()`` = ``T_request,O``).
         width: Distance between the faces (jaw separation), metres.
         grid_shape: Grid nodes ``(nx, nz)`` over the face.
