@@ -7,7 +7,7 @@ import pytest
 
 from screwmetric.errors import InvalidInputError, InvalidMetricParamsError
 from screwmetric.socp import MetricParams, make_environment, solve_batch, solve_fast, tangent_basis
-from screwmetric.socp.fast import conic_layout
+from screwmetric.socp.layout import conic_layout
 from screwmetric.socp.sampling import random_instances
 
 
