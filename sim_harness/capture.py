@@ -29,7 +29,8 @@ from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.se3 import invert, validate_transform
 from sim_harness.camera import CameraConfig, CameraImage, deproject, look_at, render
 from sim_harness.errors import EmptyCloudError, UnreachablePoseError
-from sim_harness.robot import HOME_Q, T_HAND_TCP, PandaRobot
+from sim_harness.panda import HOME_Q, T_HAND_TCP
+from sim_harness.robot import PandaRobot
 from sim_harness.scene import Scene
 
 Matrix = NDArray[np.float64]

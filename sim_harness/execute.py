@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from screwmetric.geometry.se3 import invert
 from sim_harness.errors import UnreachablePoseError
 from sim_harness.motion import rotation_angle, screw_motion_poses
+from sim_harness.panda import MAX_OPENING, OPENING_CLEARANCE
 from sim_harness.robot import PandaRobot
 from sim_harness.scene import Scene
 from sim_harness.tasks import Task, turned_angle
@@ -196,7 +197,7 @@ def execute_task(
     body = scene.require_object()
     commanded = math.degrees(task.angle)
     R_start = scene.object_pose()[:3, :3]
-    robot.open_gripper(min(0.08, width + 0.01))
+    robot.open_gripper(min(MAX_OPENING, width + OPENING_CLEARANCE))
     hover = hover_pose(pregrasp, task)
     bodies = robot.default_collision_bodies()
     try:

@@ -3,8 +3,9 @@
 Every object is described in its canonical resting frame: ``z`` up, resting on its bottom face,
 ``x``/``y`` along the bounding box edges. ``ObjectSpec.extents`` is that axis-aligned bounding box
 (full edge lengths, metres). Every entry is graspable by the Panda hand (at least one horizontal
-edge at most :data:`MAX_GRASP_WIDTH`, the maximum opening 0.08 m less 1 cm of clearance) and stands
-stably on the table in that frame (tests/sim_harness/test_scene.py checks both).
+edge at most :data:`MAX_GRASP_WIDTH`: the hand's :data:`~sim_harness.panda.MAX_OPENING` less its
+:data:`~sim_harness.panda.OPENING_CLEARANCE`) and stands stably on the table in that frame
+(tests/sim_harness/test_scene.py checks both).
 
 Masses are kilograms. ``lateral_friction`` is the object's own coefficient; PyBullet multiplies the
 coefficients of the two bodies in contact, and the harness gives the finger pads 1.0, so the
@@ -17,11 +18,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 from sim_harness.errors import UnknownObjectError
+from sim_harness.panda import MAX_OPENING, OPENING_CLEARANCE
 
 ObjectKind = Literal["box", "cylinder", "urdf"]
 
 #: Widest horizontal edge (metres) an object may have on its narrow side to count as graspable.
-MAX_GRASP_WIDTH = 0.07
+MAX_GRASP_WIDTH = MAX_OPENING - OPENING_CLEARANCE
 
 
 @dataclass(frozen=True)

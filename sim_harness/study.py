@@ -47,6 +47,7 @@ from sim_harness.capture import PartialCloud, capture_object_cloud
 from sim_harness.execute import Outcome, execute_task, first_feasible
 from sim_harness.ground_truth import true_object_box
 from sim_harness.objects import CATALOGUE, ObjectSpec
+from sim_harness.panda import MAX_OPENING
 from sim_harness.recording import StudyRecording
 from sim_harness.robot import PandaRobot
 from sim_harness.scene import DEFAULT_OBJECT_XY, Scene
@@ -261,7 +262,7 @@ class Study:
                 grasp = executed.poses[rank - 1].matrix
             if self.config.baseline:
                 scene.restore_state(state)
-                robot.set_joint_positions(q_home, opening=0.08)
+                robot.set_joint_positions(q_home, opening=MAX_OPENING)
                 try:
                     wide, _ = self._plan(cloud, task, max_poses=200, threshold=1e-3)
                     dist = [float(np.linalg.norm(p.position - wide.box_center)) for p in wide.poses]
@@ -272,7 +273,7 @@ class Study:
                     outcome_b = _feasible_outcome(f"{exc.code}: {exc.message}", task)
                 base = outcome_b.to_dict()
             scene.restore_state(state)
-            robot.set_joint_positions(q_home, opening=0.08)
+            robot.set_joint_positions(q_home, opening=MAX_OPENING)
         meta: dict[str, Any] = {
             "plan_ms": plan_ms,
             "renderer": scene.renderer,

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pybullet as p
 import pytest
@@ -36,12 +34,6 @@ def seen_faces(points: np.ndarray, T_base_box: np.ndarray, size: tuple[float, ..
     face = 2 * axis + (local[np.arange(len(local)), axis] > 0)
     ids, counts = np.unique(face, return_counts=True)
     return {int(i) for i, c in zip(ids, counts, strict=True) if c >= 500}
-
-
-@pytest.fixture(scope="module")
-def world() -> Iterator[tuple[Scene, PandaRobot]]:
-    with Scene() as scene:
-        yield scene, PandaRobot(scene)
 
 
 def test_intrinsics_match_the_projection_matrix() -> None:
