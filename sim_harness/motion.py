@@ -1,30 +1,26 @@
-"""Pose interpolation and screw motions as lists of 4x4 transforms (pure numpy).
+"""Pose interpolation and screw motions as lists of 4x4 transforms (numpy and scipy).
 
 A screw motion about the line through ``point`` along the unit ``axis`` with ``pitch`` (metres of
 translation along the axis per radian of rotation) moves a frame by
 
     ``T(theta) = exp([S] theta) = [[R(theta), (I - R(theta)) q + pitch * theta * axis], [0, 1]]``
 
-where ``R(theta)`` is the rotation by ``theta`` about ``axis`` (Rodrigues' formula) and ``q`` any
-point on the line. Applied on the left of a pose ``T0`` (both in the base frame), the moved pose is
-``T(theta) @ T0``: the frame turns about the fixed world line, not about its own origin.
+where ``R(theta)`` is the rotation by ``theta`` about ``axis`` (of rotation vector ``theta * axis``,
+by ``scipy.spatial.transform.Rotation``) and ``q`` any point on the line. Applied on the left of a
+pose ``T0`` (both in the base frame), the moved pose is ``T(theta) @ T0``: the frame turns about
+the fixed world line, not about its own origin.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation, Slerp
 
 from screwmetric.errors import InvalidInputError
-from screwmetric.geometry.se3 import quaternion_from_rotation, rotation_from_quaternion, validate_transform
+from screwmetric.geometry.se3 import validate_transform
 
 Matrix = NDArray[np.float64]
-
-
-def skew(vector: ArrayLike) -> Matrix:
-    """The cross-product matrix ``[v]`` of a 3-vector, so that ``[v] @ w = v x w``, shape (3, 3)."""
-    x, y, z = np.asarray(vector, dtype=np.float64)
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def _unit_axis(axis: ArrayLike) -> NDArray[np.float64]:
@@ -39,10 +35,10 @@ def rodrigues(axis: ArrayLike, angle: float) -> Matrix:
     """Rotation by ``angle`` (radians, right-handed) about ``axis`` (shape (3,), normalised here).
 
     Returns:
-        ``I + sin(angle) [a] + (1 - cos(angle)) [a]^2``, shape (3, 3).
+        ``I + sin(angle) [a] + (1 - cos(angle)) [a]^2`` (Rodrigues' formula), shape (3, 3), as
+        the rotation of the rotation vector ``angle * a``.
     """
-    k = skew(_unit_axis(axis))
-    return np.asarray(np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k), dtype=np.float64)
+    return np.asarray(Rotation.from_rotvec(angle * _unit_axis(axis)).as_matrix(), dtype=np.float64)
 
 
 def screw_transform(axis: ArrayLike, point: ArrayLike, angle: float, pitch: float = 0.0) -> Matrix:
@@ -91,32 +87,11 @@ def screw_motion_poses(
     return [screw_transform(axis, point, angle * i / steps, pitch) @ t0 for i in range(steps + 1)]
 
 
-def slerp(q0: ArrayLike, q1: ArrayLike, s: float) -> NDArray[np.float64]:
-    """Spherical linear interpolation of unit quaternions ``(x, y, z, w)`` along the shorter arc.
-
-    Args:
-        q0: Start quaternion, shape (4,).
-        q1: End quaternion, shape (4,).
-        s: Fraction in [0, 1].
-
-    Returns:
-        Unit quaternion, shape (4,).
-    """
-    a = np.asarray(q0, dtype=np.float64)
-    b = np.asarray(q1, dtype=np.float64)
-    dot = float(a @ b)
-    if dot < 0.0:
-        b, dot = -b, -dot
-    if dot > 0.9995:
-        out = a + s * (b - a)
-    else:
-        theta = np.arccos(dot)
-        out = (np.sin((1.0 - s) * theta) * a + np.sin(s * theta) * b) / np.sin(theta)
-    return np.asarray(out / np.linalg.norm(out), dtype=np.float64)
-
-
 def interpolate_poses(T_start: ArrayLike, T_end: ArrayLike, steps: int) -> list[Matrix]:
-    """A straight Cartesian path: positions linearly, orientations by slerp.
+    """A straight Cartesian path: positions linearly, orientations by slerp (along the shorter arc).
+
+    The orientation at fraction ``s`` is ``R_start exp(s log(R_start^T R_end))``
+    (``scipy.spatial.transform.Slerp``): a constant-speed turn about one fixed axis.
 
     Args:
         T_start: Start pose, shape (4, 4), base frame.
@@ -130,16 +105,12 @@ def interpolate_poses(T_start: ArrayLike, T_end: ArrayLike, steps: int) -> list[
     b = validate_transform(T_end, field="T_end")
     if steps < 1:
         raise InvalidInputError(f"steps must be at least 1, got {steps}", field="steps")
-    qa = quaternion_from_rotation(a[:3, :3], validate=False)
-    qb = quaternion_from_rotation(b[:3, :3], validate=False)
-    poses: list[Matrix] = []
-    for i in range(steps + 1):
-        s = i / steps
-        t = np.eye(4)
-        t[:3, :3] = rotation_from_quaternion(slerp(qa, qb, s))
-        t[:3, 3] = (1.0 - s) * a[:3, 3] + s * b[:3, 3]
-        poses.append(t)
-    return poses
+    fractions = np.arange(steps + 1) / steps
+    rotations = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([a[:3, :3], b[:3, :3]])))(fractions).as_matrix()
+    poses = np.tile(np.eye(4), (steps + 1, 1, 1))
+    poses[:, :3, :3] = rotations
+    poses[:, :3, 3] = (1.0 - fractions)[:, None] * a[:3, 3] + fractions[:, None] * b[:3, 3]
+    return [pose.copy() for pose in poses]
 
 
 def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> float:
