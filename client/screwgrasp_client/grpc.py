@@ -75,36 +75,13 @@ class GrpcGraspClient:
             body = json.loads(trailing["screwgrasp-error"]) if "screwgrasp-error" in trailing else {}
             raise error_for_status(_HTTP_OF.get(exc.code().name, 500), body) from exc
 
-    def plan(
-        self,
-        points: ArrayLike,
-        *,
-        screw_axis: Vec | None = None,
-        screw_point: Vec | None = None,
-        screw_l: Vec | None = None,
-        screw_m: Vec | None = None,
-        env_contacts: EnvContacts | None = None,
-        up: Vec | None = None,
-        object_hint: Vec | None = None,
-        **options: Any,
-    ) -> PlanResult:
+    def plan(self, points: ArrayLike, **options: Any) -> PlanResult:
         """As :meth:`screwgrasp_client.GraspClient.plan`, over gRPC (points as packed float32).
 
-        ``options`` are the scalar options of that method (``cloud_filter``, ``segment``,
-        ``certify``, ...); ``None`` leaves one unset (the service's default).
+        ``options`` are that method's keyword arguments (``screw_axis``, ``env_contacts``,
+        ``cloud_filter``, ``gripper``, ...); ``None`` leaves one unset (the service's default).
         """
-        fields = plan_fields(
-            {
-                "screw_axis": screw_axis,
-                "screw_point": screw_point,
-                "screw_l": screw_l,
-                "screw_m": screw_m,
-                "env_contacts": env_contacts,
-                "up": up,
-                "object_hint": object_hint,
-                **options,
-            }
-        )
+        fields = plan_fields(options)
         points_bytes = np.ascontiguousarray(_points(points), dtype="<f4").tobytes()
         request = self._codec.body_to_message({**fields, "points": points_bytes}, self._pb.PlanRequest())
         reply = self._call(self._stub.Plan, request)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any, Literal
+from typing import Any, Generic, Literal, TypeVar
 
 import httpx
 import numpy as np
@@ -128,13 +128,34 @@ def _result(response: httpx.Response) -> dict[str, Any]:
     return body
 
 
-class _Base:
-    def __init__(self, base_url: str, *, token: str | None, timeout: float, retries: int, encoding: Encoding) -> None:
+TransportT = TypeVar("TransportT", httpx.BaseTransport, httpx.AsyncBaseTransport)
+HttpT = TypeVar("HttpT", httpx.Client, httpx.AsyncClient)
+
+
+class _Base(Generic[TransportT, HttpT]):
+    """What the sync and async clients share: the options, the retry policy and the httpx client."""
+
+    _http: HttpT
+
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        *,
+        token: str | None = None,
+        timeout: float = 30.0,
+        retries: int = 2,
+        encoding: Encoding = "binary",
+        transport: TransportT | None = None,
+    ) -> None:
         self.base_url = base_url.rstrip("/")
         self.retries = int(retries)
         self.encoding: Encoding = encoding
         self._headers = {"authorization": f"Bearer {token}"} if token else {}
         self._timeout = timeout
+        self._http = self._make_http(transport)
+
+    def _make_http(self, transport: TransportT | None) -> HttpT:
+        raise NotImplementedError
 
     def _should_retry(self, exc: GraspServiceError, attempt: int) -> bool:
         return isinstance(exc, ServiceUnavailableError | TransportError) and attempt < self.retries
@@ -144,7 +165,7 @@ class _Base:
         return float(min(2.0, 0.1 * 2**attempt))
 
 
-class GraspClient(_Base):
+class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
     """Synchronous client of the screwgrasp HTTP API.
 
     Args:
@@ -156,18 +177,8 @@ class GraspClient(_Base):
         transport: An httpx transport (tests inject ``httpx.MockTransport``).
     """
 
-    def __init__(
-        self,
-        base_url: str = "http://127.0.0.1:8000",
-        *,
-        token: str | None = None,
-        timeout: float = 30.0,
-        retries: int = 2,
-        encoding: Encoding = "binary",
-        transport: httpx.BaseTransport | None = None,
-    ) -> None:
-        super().__init__(base_url, token=token, timeout=timeout, retries=retries, encoding=encoding)
-        self._http = httpx.Client(base_url=self.base_url, headers=self._headers, timeout=timeout, transport=transport)
+    def _make_http(self, transport: httpx.BaseTransport | None) -> httpx.Client:
+        return httpx.Client(base_url=self.base_url, headers=self._headers, timeout=self._timeout, transport=transport)
 
     def __enter__(self) -> GraspClient:
         return self
@@ -277,22 +288,12 @@ class GraspClient(_Base):
             return False
 
 
-class AsyncGraspClient(_Base):
+class AsyncGraspClient(_Base[httpx.AsyncBaseTransport, httpx.AsyncClient]):
     """Asynchronous client of the screwgrasp HTTP API (the arguments of :class:`GraspClient`)."""
 
-    def __init__(
-        self,
-        base_url: str = "http://127.0.0.1:8000",
-        *,
-        token: str | None = None,
-        timeout: float = 30.0,
-        retries: int = 2,
-        encoding: Encoding = "binary",
-        transport: httpx.AsyncBaseTransport | None = None,
-    ) -> None:
-        super().__init__(base_url, token=token, timeout=timeout, retries=retries, encoding=encoding)
-        self._http = httpx.AsyncClient(
-            base_url=self.base_url, headers=self._headers, timeout=timeout, transport=transport
+    def _make_http(self, transport: httpx.AsyncBaseTransport | None) -> httpx.AsyncClient:
+        return httpx.AsyncClient(
+            base_url=self.base_url, headers=self._headers, timeout=self._timeout, transport=transport
         )
 
     async def __aenter__(self) -> AsyncGraspClient:

@@ -51,14 +51,7 @@ def fge_eval(
 
     with reported_errors(as_json):
         params = _params(
-            screw_axis,
-            screw_point,
-            up,
-            env_contact,
-            object_hint,
-            cloud_filter=cloud_filter,
-            segment=segment,
-            grid_pitch=grid_pitch,
+            screw_axis, screw_point, up, env_contact, object_hint, cloud_filter, segment, grid_pitch=grid_pitch
         )
         screw, options = plan_params_to_domain(params)
         points = load_cloud(cloud).points

@@ -56,9 +56,12 @@ def _params(
     point: Vec3Opt,
     up: Vec3Opt,
     env: list[str] | None,
-    object_hint: Vec3Opt | None = None,
+    object_hint: Vec3Opt | None,
+    cloud_filter: str,
+    segment: str,
     **extra: Any,
 ) -> PlanParams:
+    """The plan parameters of a command's flags: the task, the cloud options, and ``extra`` as they are."""
     from screwmetric.errors import InvalidInputError
     from service.schemas import EnvContactIn, PlanParams, ScrewIn
 
@@ -76,6 +79,8 @@ def _params(
         up=list(up),
         env_contacts=contacts,
         object_hint=None if object_hint is None else list(object_hint),
+        cloud_filter=cloud_filter,
+        segment=segment,
         **extra,
     )
 
@@ -113,25 +118,19 @@ def plan(
     from service.planner.pipeline import plan as run_plan
 
     with reported_errors(as_json):
-        params = _params(
-            screw_axis,
-            screw_point,
-            up,
-            env_contact,
-            object_hint,
-            cloud_filter=cloud_filter,
-            segment=segment,
-            scorer=scorer,
-            bbox_method=bbox,
-            grid_pitch=grid_pitch,
-            threshold=threshold,
-            max_poses=max_poses,
-            heuristic=heuristic,
-            certify=certify,
-            include_grid=include_grid,
-            frame_id=frame_id,
+        flags: dict[str, Any] = {
+            "scorer": scorer,
+            "bbox_method": bbox,
+            "grid_pitch": grid_pitch,
+            "threshold": threshold,
+            "max_poses": max_poses,
+            "heuristic": heuristic,
+            "certify": certify,
+            "include_grid": include_grid,
+            "frame_id": frame_id,
             **({} if gripper is None else {"gripper": _gripper(gripper)}),
-        )
+        }
+        params = _params(screw_axis, screw_point, up, env_contact, object_hint, cloud_filter, segment, **flags)
         screw, options = plan_params_to_domain(params)
         cloud_data = load_cloud(cloud)
         pair_scorer = network_scorer(model) if options.scorer == "network" else None
