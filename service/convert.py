@@ -11,12 +11,13 @@ from numpy.typing import NDArray
 
 from screwmetric.errors import InvalidPointsError, InvalidScrewError
 from screwmetric.geometry.conditioning import CloudReport
+from screwmetric.geometry.pivot import EnvContact
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
 from screwmetric.geometry.se3 import pose_from_matrix
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
-from service.planner.types import EnvContact, GridCells, PlanOptions, PlanResult
+from service.planner.types import GridCells, PlanOptions, PlanResult
 from service.schemas import (
     CloudIn,
     MetricRequest,

@@ -2,7 +2,7 @@
 
 Every number is measured against a known truth:
 
-* **noise**: a 16 x 7 x 21 cm box (:func:`~screwgrasp.benchmarks.scenes.sensor_scene`, 20,000
+* **noise**: a 16 x 7 x 21 cm box (:func:`~screwmetric.geometry.synthetic.sensor_scene`, 20,000
   points on its seen faces) at sigma = 0.5, 1 and 2 mm, several seeds: the extent error of the
   robust fit (``cloud_filter="robust"``) and of min/max (``"none"``), and whether it plans;
 * **points**: sigma = 1 mm at 2,000, 20,000 and 200,000 points (min/max grows with the count, the

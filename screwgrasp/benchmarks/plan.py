@@ -55,7 +55,7 @@ def run_plan_benchmark(
 ) -> PlanBenchmark:
     """Time ``plan`` (network scorer, pivot with table contacts) on a 16 x 6 x 21 cm box.
 
-    The cloud is :func:`~screwgrasp.benchmarks.scenes.sensor_scene`'s: ``points`` on the seen
+    The cloud is :func:`~screwmetric.geometry.synthetic.sensor_scene`'s: ``points`` on the seen
     faces with ``noise``, plus ``outliers`` x ``points`` strays.
     """
     scene = sensor_scene(extents=(0.16, 0.06, 0.21), n=points, noise=noise, outliers=outliers)

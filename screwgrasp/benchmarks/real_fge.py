@@ -1,7 +1,7 @@
 """``screwgrasp bench real-fge``: FGE of the pivot task on the real clouds of shared/data.
 
 For each cloud and each of the two bottom edges perpendicular to the contact faces
-(:func:`~screwgrasp.benchmarks.scenes.pivot_task`, on the planner's default robust box), the
+(:func:`~screwmetric.geometry.pivot.pivot_task`, on the planner's default robust box), the
 single-trial FGE with the real-cloud defaults ``k = 5, m = 50`` and both baselines.
 """
 

@@ -18,7 +18,6 @@ box axis the edge runs along, ``e`` its extent), each with the support's inward 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,7 +34,7 @@ _EDGES = ((0, 1.0, 1), (0, -1.0, 1), (1, 1.0, 0), (1, -1.0, 0))
 
 @dataclass(frozen=True)
 class EnvContact:
-    """An environment point contact (e.g. an end of a pivot edge on the support).
+    """An environment point contact (e.g. an end of a pivot edge on the support), in the request frame.
 
     Attributes:
         point: Where the environment touches the object, metres.
@@ -46,10 +45,8 @@ class EnvContact:
     normal: tuple[float, float, float]
 
 
-#: Environment contacts as :attr:`EdgePivot.env` gives them: :class:`EnvContact` instances, typed
-#: ``Any`` so that they pass as the planner's ``PlanOptions.env_contacts`` while
-#: ``service/planner/types.py`` declares its own class of the same two fields.
-EnvContacts = tuple[Any, ...]
+#: Environment contacts as :attr:`EdgePivot.env` gives them (the planner's ``PlanOptions.env_contacts``).
+EnvContacts = tuple[EnvContact, ...]
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,27 @@ class CellContacts(NamedTuple):
         return np.asarray(self.contacts[:, 1, 1] - self.contacts[:, 0, 1], dtype=np.float64)
 
 
+class FaceCloud(NamedTuple):
+    """The cloud on one face pair's grid: what the contacts are measured from.
+
+    Attributes:
+        local: The cloud in {O}, shape (N, 3), metres.
+        point_cells: Each point's cell ``(ci, cj)``, shape (N, 2).
+        xs: Grid node coordinates along x, shape (nx,), metres.
+        zs: Grid node coordinates along z, shape (nz,), metres.
+        half_extents: Half the box's sizes in {O}, shape (3,), metres (``half_extents[1]`` is the
+            fallback contact).
+        noise: The depth noise the box fit measured, metres (widens the layer), or ``None``.
+    """
+
+    local: Array
+    point_cells: NDArray[np.int64]
+    xs: Array
+    zs: Array
+    half_extents: Array
+    noise: float | None = None
+
+
 def _outer_surface(
     outward: Array, group: NDArray[np.int64], n_groups: int, band: float
 ) -> tuple[Array, NDArray[np.bool_]]:
@@ -102,30 +123,17 @@ def _outer_surface(
     return surface, measured
 
 
-def cell_contacts(
-    local: Array,
-    point_cells: NDArray[np.int64],
-    cells: NDArray[np.int64],
-    xs: Array,
-    zs: Array,
-    half_extents: Array,
-    noise: float | None = None,
-) -> CellContacts:
+def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     """Finger contacts of ``cells`` on the measured surface (module docstring).
 
     Args:
-        local: The cloud in {O}, shape (N, 3), metres.
-        point_cells: Each point's cell ``(ci, cj)``, shape (N, 2).
+        face: The cloud on the face pair's grid.
         cells: The cells asked for, ``(ci, cj)``, shape (M, 2).
-        xs: Grid node coordinates along x, shape (nx,).
-        zs: Grid node coordinates along z, shape (nz,).
-        half_extents: Half the box's sizes in {O}, shape (3,), metres (``half_extents[1]`` is the
-            fallback contact).
-        noise: The depth noise the box fit measured, metres (widens the layer), or ``None``.
 
     Returns:
         The contacts, shape (M, 2, 3), and which were measured.
     """
+    local, point_cells, xs, zs, half_extents, noise = face
     m = cells.shape[0]
     half_y = float(half_extents[1])
     n_z = zs.shape[0] - 1
@@ -219,15 +227,7 @@ class SurfaceEnvelope:
         return np.asarray(np.maximum(plus[cx, cz] - y_centre, minus[cx, cz] + y_centre), dtype=np.float64)
 
 
-def contacts_and_slopes(
-    local: Array,
-    point_cells: NDArray[np.int64],
-    cells: NDArray[np.int64],
-    xs: Array,
-    zs: Array,
-    half_extents: Array,
-    noise: float | None = None,
-) -> tuple[CellContacts, Array]:
+def contacts_and_slopes(face: FaceCloud, cells: NDArray[np.int64]) -> tuple[CellContacts, Array]:
     """The cells' contacts and how steeply the measured surface leans against the jaw plane there.
 
     One measurement (:func:`cell_contacts`) of the cells' rows and their neighbours above and
@@ -248,13 +248,8 @@ def contacts_and_slopes(
       face; the cells between it and the crest, seen face-on, say how steep the flank is.
 
     Args:
-        local: The cloud in {O}, shape (N, 3), metres.
-        point_cells: Each point's cell, shape (N, 2).
+        face: The cloud on the face pair's grid.
         cells: The cells asked for, shape (M, 2).
-        xs: Grid node coordinates along x, shape (nx,).
-        zs: Grid node coordinates along z, shape (nz,).
-        half_extents: Half the box's sizes in {O}, shape (3,).
-        noise: The measured depth noise, metres, or ``None`` (see :func:`cell_contacts`).
 
     Returns:
         The contacts of ``cells``, and shape (M, 2): the slope of each side (finger 1, finger 2),
@@ -262,7 +257,8 @@ def contacts_and_slopes(
     """
     m = cells.shape[0]
     if m == 0:
-        return cell_contacts(local, point_cells, cells, xs, zs, half_extents, noise), np.zeros((0, 2))
+        return cell_contacts(face, cells), np.zeros((0, 2))
+    xs, zs = face.xs, face.zs
     n_x, n_z = xs.shape[0] - 1, zs.shape[0] - 1
     rows = np.unique(cells[:, 1])
     near_rows = np.unique(np.concatenate([rows - 1, rows, rows + 1]))
@@ -271,7 +267,7 @@ def contacts_and_slopes(
     # give the z neighbours.
     ci, cj = np.meshgrid(np.arange(n_x), near_rows, indexing="ij")
     query = np.stack([ci.reshape(-1), cj.reshape(-1)], axis=1)
-    measured = cell_contacts(local, point_cells, query, xs, zs, half_extents, noise)
+    measured = cell_contacts(face, query)
     # y of each side on a dense (x, z) grid, NaN where not measured; one cell of NaN padding
     y = np.full((n_x + 2, n_z + 2, 2), np.nan)
     seen = measured.measured

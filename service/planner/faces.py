@@ -26,7 +26,7 @@ from screwmetric.geometry.screw import Screw, transform_screw
 from screwmetric.geometry.se3 import invert, transform_points
 from screwmetric.geometry.segmentation import SupportPlane
 from service.planner.collision import OccupancyGrid
-from service.planner.contacts import SurfaceEnvelope
+from service.planner.contacts import FaceCloud, SurfaceEnvelope
 from service.planner.scoring import PairScorer, min_max
 from service.planner.types import ContactFaces, PlanOptions
 
@@ -86,6 +86,12 @@ class FacePlan:
         if self.cell_scores is None:
             raise ValueError("the face pair is not scored yet: call scored() first")
         return self.cell_scores
+
+    def face_cloud(self, noise: float | None) -> FaceCloud:
+        """The cloud on this pair's grid, for the contacts (``noise``: the measured depth noise)."""
+        return FaceCloud(
+            self.local, self.point_cells, self.grid.xs, self.grid.zs, 0.5 * self.faces.frame.extents, noise
+        )
 
     def envelope(self) -> SurfaceEnvelope:
         """How far out the cloud reaches on each side over the face (built on first use)."""

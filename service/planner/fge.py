@@ -124,15 +124,7 @@ def fge_trial(
     net_s, socp_s, etas, feasible, dist = [], [], [], [], []
     for fp, net, socp in zip(setup.faces, net_cells, socp_cells, strict=True):
         ci, cj = np.nonzero(fp.occupied)
-        measured = cell_contacts(
-            fp.local,
-            fp.point_cells,
-            np.stack([ci, cj], axis=1),
-            fp.grid.xs,
-            fp.grid.zs,
-            0.5 * fp.faces.frame.extents,
-            setup.cloud.noise,
-        )
+        measured = cell_contacts(fp.face_cloud(setup.cloud.noise), np.stack([ci, cj], axis=1))
         contacts = measured.contacts
         cx, cz = contacts[:, 0, 0], contacts[:, 0, 2]
         normals = np.broadcast_to(fp.grid.normals[:1], contacts.shape)

@@ -78,9 +78,7 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
             continue
         # One measurement of the cells and their neighbours: the contacts, and whether the surface
         # stays within the pads' friction cone (antipodal on the measured surface)
-        measured, slopes = contacts_and_slopes(
-            fp.local, fp.point_cells, unique, fp.grid.xs, fp.grid.zs, 0.5 * fp.faces.frame.extents, noise
-        )
+        measured, slopes = contacts_and_slopes(fp.face_cloud(noise), unique)
         inverse = inverse.reshape(-1)
         contacts = measured.contacts[inverse].copy()
         holds = (slopes.max(axis=1) <= opts.params.mu)[inverse]

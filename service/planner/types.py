@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.obb import BoxMethod, OrientedBox
+from screwmetric.geometry.pivot import EnvContact
 from screwmetric.socp.problem import MetricParams
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import PANDA, Gripper
@@ -21,19 +22,6 @@ Scorer = Literal["network", "socp"]
 Heuristic = Literal["cells", "random"]
 CloudFilter = Literal["robust", "none"]
 Segment = Literal["none", "auto"]
-
-
-@dataclass(frozen=True)
-class EnvContact:
-    """An environment point contact in the request frame (e.g. an end of a pivot edge).
-
-    Attributes:
-        point: Shape (3,), metres.
-        normal: Inward unit normal (into the object), shape (3,).
-    """
-
-    point: tuple[float, float, float]
-    normal: tuple[float, float, float]
 
 
 @dataclass(frozen=True)

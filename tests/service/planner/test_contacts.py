@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from screwmetric.geometry.grid import face_grid
-from service.planner.contacts import SurfaceEnvelope, cell_contacts, contacts_and_slopes
+from service.planner.contacts import FaceCloud, SurfaceEnvelope, cell_contacts, contacts_and_slopes
 
 
 def project(local, grid):
@@ -29,7 +29,7 @@ def test_a_cylinders_contacts_lie_on_its_surface_not_on_its_box():
     half = np.array([r, r, 0.1])
     grid = face_grid(2 * half, 0.01)
     cells = np.array([[3, 10], [4, 10], [5, 10], [6, 10]])  # centres at x = -5, 5, 15 and 30 mm
-    result = cell_contacts(local, project(local, grid), cells, grid.xs, grid.zs, half, noise=0.0005)
+    result = cell_contacts(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005), cells)
     assert result.measured.all()
     # The oracle: the cylinder's surface over each cell's x range, y = sqrt(r^2 - x^2)
     x_lo, x_hi = grid.xs[cells[:, 0]], grid.xs[cells[:, 0] + 1]
@@ -53,7 +53,7 @@ def test_a_noisy_faces_contact_is_its_centre_not_its_tail(sigma):
     local = np.vstack([face, top]) + rng.normal(0.0, sigma, (2 * n, 3))
     grid = face_grid(2 * half, 0.01)
     cells = np.argwhere(np.ones((len(grid.xs) - 1, len(grid.zs) - 1), dtype=bool))
-    result = cell_contacts(local, project(local, grid), cells, grid.xs, grid.zs, half, noise=sigma)
+    result = cell_contacts(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, sigma), cells)
     y1 = result.contacts[result.measured[:, 0], 0, 1]
     assert np.median(y1) == pytest.approx(-0.03, abs=0.15 * sigma + 1e-4)
     top_row = cells[result.measured[:, 0], 1] == len(grid.zs) - 2  # the top face's points project here too
@@ -82,8 +82,8 @@ def test_a_cans_surface_leans_past_the_friction_cone_off_its_axis():
     half = np.array([r, r, 0.1])
     grid = face_grid(2 * half, 0.01)
     cells = np.array([[i, 10] for i in range(len(grid.xs) - 1)])
-    own, slopes = contacts_and_slopes(local, project(local, grid), cells, grid.xs, grid.zs, half, noise=0.0005)
-    alone = cell_contacts(local, project(local, grid), cells, grid.xs, grid.zs, half, noise=0.0005)
+    own, slopes = contacts_and_slopes(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005), cells)
+    alone = cell_contacts(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005), cells)
     np.testing.assert_array_equal(own.contacts, alone.contacts)  # the same contacts as measured alone
     x = 0.5 * (grid.xs[cells[:, 0]] + grid.xs[cells[:, 0] + 1])
     # the oracle: dy/dx of y = sqrt(r^2 - x^2), over the 2 cm of a central difference
@@ -102,7 +102,7 @@ def test_a_flat_noisy_face_does_not_lean():
     half = np.array([0.08, 0.03, 0.1])
     grid = face_grid(2 * half, 0.01)
     cells = np.argwhere(np.ones((len(grid.xs) - 1, len(grid.zs) - 1), dtype=bool))
-    _, slopes = contacts_and_slopes(local, project(local, grid), cells, grid.xs, grid.zs, half, noise=0.001)
+    _, slopes = contacts_and_slopes(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.001), cells)
     assert np.quantile(slopes[:, 0], 0.99) < 0.15
 
 
@@ -126,7 +126,7 @@ def test_a_cans_flank_seen_edge_on_still_leans():
     grid = face_grid(2 * half, 0.01)
     row = 10
     cells = np.array([[i, row] for i in range(len(grid.xs) - 1)])
-    own, slopes = contacts_and_slopes(local, project(local, grid), cells, grid.xs, grid.zs, half, noise=0.0005)
+    own, slopes = contacts_and_slopes(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005), cells)
     centre = 0.5 * (grid.xs[cells[:, 0]] + grid.xs[cells[:, 0] + 1])
     tangent = np.abs(centre) / np.sqrt(r**2 - np.minimum(centre**2, (0.95 * r) ** 2))
     off_axis = np.abs(centre) >= 0.009

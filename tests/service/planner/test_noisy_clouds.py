@@ -1,6 +1,6 @@
 """Plans on what a depth camera sends, against the true box (issue #10's cases).
 
-The oracle is the box the cloud was sampled from (screwgrasp.benchmarks.scenes.sensor_scene) or,
+The oracle is the box the cloud was sampled from (screwmetric.geometry.synthetic.sensor_scene) or,
 for the real clouds, the true size of the boxes (shared/data/real_clouds/README.md).
 """
 

@@ -14,13 +14,13 @@ from screwmetric.errors import (
     TooFewPointsError,
 )
 from screwmetric.geometry import load_cloud, screw_from_axis_point, screw_from_plucker
-from screwmetric.geometry.pivot import pivot_task
+from screwmetric.geometry.pivot import EnvContact, pivot_task
 from screwmetric.geometry.se3 import invert, transform_points, validate_transform
 from screwmetric.geometry.synthetic import box_scene
 from service.planner.gripper import PANDA, box_corners, hand_boxes, points_in_hand
 from service.planner.pipeline import plan
 from service.planner.scoring import SocpScorer
-from service.planner.types import EnvContact, PlanOptions
+from service.planner.types import PlanOptions
 
 
 def distance_to_line(points, point, direction):
