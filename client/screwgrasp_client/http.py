@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from typing import Any, Generic, Literal, TypeVar
 
 import httpx
@@ -157,6 +158,16 @@ class _Base(Generic[TransportT, HttpT]):
     def _make_http(self, transport: TransportT | None) -> HttpT:
         raise NotImplementedError
 
+    @contextmanager
+    def _transport_errors(self) -> Iterator[None]:
+        """Httpx's timeouts and transport failures as the client's errors (``timeout``, ``unreachable``)."""
+        try:
+            yield
+        except httpx.TimeoutException as exc:
+            raise GraspServiceError(str(exc) or "timed out", code="timeout") from exc
+        except httpx.TransportError as exc:
+            raise TransportError(f"cannot reach {self.base_url}: {exc}", code="unreachable") from exc
+
     def _should_retry(self, exc: GraspServiceError, attempt: int) -> bool:
         return isinstance(exc, ServiceUnavailableError | TransportError) and attempt < self.retries
 
@@ -194,12 +205,8 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         attempt = 0
         while True:
             try:
-                try:
+                with self._transport_errors():
                     response = self._http.request(method, path, **kwargs)
-                except httpx.TimeoutException as exc:
-                    raise GraspServiceError(str(exc) or "timed out", code="timeout") from exc
-                except httpx.TransportError as exc:
-                    raise TransportError(f"cannot reach {self.base_url}: {exc}", code="unreachable") from exc
                 return _result(response)
             except GraspServiceError as exc:
                 if not self._should_retry(exc, attempt):
@@ -310,12 +317,8 @@ class AsyncGraspClient(_Base[httpx.AsyncBaseTransport, httpx.AsyncClient]):
         attempt = 0
         while True:
             try:
-                try:
+                with self._transport_errors():
                     response = await self._http.request(method, path, **kwargs)
-                except httpx.TimeoutException as exc:
-                    raise GraspServiceError(str(exc) or "timed out", code="timeout") from exc
-                except httpx.TransportError as exc:
-                    raise TransportError(f"cannot reach {self.base_url}: {exc}", code="unreachable") from exc
                 return _result(response)
             except GraspServiceError as exc:
                 if not self._should_retry(exc, attempt):
