@@ -30,6 +30,7 @@ from models.features import FEATURE_NAMES, pair_features
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.grid import face_grid
 from screwmetric.socp.fast import solve_batch
+from screwmetric.socp.normalise import EQUAL_RANGE, fill_infeasible, min_max
 from screwmetric.socp.problem import MetricParams
 
 FAMILIES = ("v1", "v2")
@@ -145,10 +146,8 @@ def generate_chunk(spec: ChunkSpec) -> dict[str, Any]:
         if not ok.any():
             dropped += 1
             continue
-        filled = np.where(ok, etas, etas[ok].min())
-        eta_mean = filled.mean(axis=0)
-        lo, hi = float(eta_mean.min()), float(eta_mean.max())
-        if hi - lo <= 1e-12:
+        eta_mean = fill_infeasible(etas, ok).mean(axis=0)
+        if float(eta_mean.max() - eta_mean.min()) <= EQUAL_RANGE:  # no ranking to learn
             dropped += 1
             continue
         parts["group"].append(np.full(n_pairs, spec.index * 16 + s_idx, dtype=np.int64))
@@ -156,7 +155,7 @@ def generate_chunk(spec: ChunkSpec) -> dict[str, Any]:
         parts["features"].append(pair_features(grid.contacts, task.screw).astype(np.float64))
         parts["eta"].append(eta_mean)
         parts["feasible"].append(ok.mean(axis=0))
-        parts["label"].append((eta_mean - lo) / (hi - lo))
+        parts["label"].append(min_max(eta_mean))
 
     n_rows = sum(len(g) for g in parts["group"])
     features = np.concatenate(parts["features"]) if n_rows else np.zeros((0, 12))

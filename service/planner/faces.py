@@ -25,9 +25,10 @@ from screwmetric.geometry.obb import OrientedBox, fit_box, object_frame
 from screwmetric.geometry.screw import Screw, transform_screw
 from screwmetric.geometry.se3 import invert, transform_points
 from screwmetric.geometry.segmentation import SupportPlane
+from screwmetric.socp.normalise import min_max
 from service.planner.collision import OccupancyGrid
 from service.planner.contacts import FaceCloud, SurfaceEnvelope
-from service.planner.scoring import PairScorer, min_max
+from service.planner.scoring import PairScorer
 from service.planner.types import ContactFaces, PlanOptions
 
 Array = NDArray[np.float64]

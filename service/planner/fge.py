@@ -22,10 +22,11 @@ from numpy.typing import NDArray
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.screw import Screw
 from screwmetric.socp.fast import solve_batch
+from screwmetric.socp.normalise import fill_infeasible, min_max
 from service.planner.contacts import cell_contacts
 from service.planner.faces import prepare, score_cells
 from service.planner.pipeline import network_scorer
-from service.planner.scoring import PairScorer, SocpScorer, fill_infeasible, min_max
+from service.planner.scoring import PairScorer, SocpScorer
 from service.planner.types import PlanOptions
 
 Array = NDArray[np.float64]

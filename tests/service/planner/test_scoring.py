@@ -5,7 +5,8 @@ import pytest
 
 from screwmetric.geometry.screw import screw_from_axis_point
 from screwmetric.socp import make_instance, solve_reference
-from service.planner.scoring import SocpScorer, fill_infeasible, min_max
+from screwmetric.socp.normalise import fill_infeasible, min_max
+from service.planner.scoring import SocpScorer
 
 
 def test_fill_infeasible_takes_the_worst_feasible_eta():
