@@ -67,4 +67,4 @@ def test_the_clients_take_every_plan_option(client):
 def test_the_cli_takes_every_plan_option():
     spelled = {"bbox": "bbox_method", "env_contact": "env_contacts", "screw_axis": "screw", "screw_point": "screw"}
     names = {spelled.get(n, n) for n in inspect.signature(plan_command).parameters}
-    assert FIELDS <= names, FIELDS - names
+    assert names >= FIELDS, FIELDS - names
