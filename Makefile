@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: demo test test-all lint bench compose-config client-check install clean help
+.PHONY: demo test test-all lint bench compose-config client-check install clean help numbers
 
 help:
 	@echo "make demo            install (when needed) and run the simulated end-to-end demo"
@@ -14,6 +14,7 @@ help:
 	@echo "make bench           the SOCP benchmark (fast path vs cvxpy reference)"
 	@echo "make compose-config  validate docker-compose.yml"
 	@echo "make client-check    install the client alone in a fresh venv (no torch/open3d/pybullet/cvxpy)"
+	@echo "make numbers         rerun every measurement the README quotes (docs/numbers.json), then render its figures"
 
 $(STAMP): pyproject.toml constraints.txt scripts/install.sh scripts/gen_proto.sh proto/screwgrasp/v1/planner.proto
 	scripts/install.sh $(VENV)
@@ -40,6 +41,14 @@ bench: $(STAMP)
 
 client-check:
 	scripts/check_client_install.sh
+
+# Every measurement README.md quotes, as its own command (screwgrasp numbers list), into docs/numbers.json;
+# then README's marked regions from that file. NUMBERS_ARGS="--only plan --only socp" reruns a few.
+# A failed measurement keeps its old entry: the README is rendered anyway and make exits non-zero.
+NUMBERS_ARGS ?=
+numbers: $(STAMP)
+	@status=0; $(PY) -m screwgrasp numbers run $(NUMBERS_ARGS) || status=$$?; \
+	$(PY) -m screwgrasp numbers render && exit $$status
 
 compose-config:
 	@if command -v docker-compose >/dev/null 2>&1; then docker-compose -f docker-compose.yml config -q; \

@@ -10,6 +10,7 @@ from screwgrasp.cli.datagen import datagen
 from screwgrasp.cli.fge import fge_app
 from screwgrasp.cli.metric import metric
 from screwgrasp.cli.model import model_app, train
+from screwgrasp.cli.numbers import numbers_app
 from screwgrasp.cli.plan import plan
 from screwgrasp.cli.serve import serve
 from screwgrasp.cli.sim import demo, sim_app
@@ -32,6 +33,7 @@ app.command("train")(train)
 app.add_typer(model_app, name="model")
 app.add_typer(bench_app, name="bench")
 app.add_typer(cloud_app, name="cloud")
+app.add_typer(numbers_app, name="numbers")
 
 
 def main() -> None:
