@@ -228,7 +228,7 @@ def _study(out: str, *options: str) -> str:
 
 
 REGISTRY: tuple[Measurement, ...] = (
-    Measurement("socp", "SOCP fast path vs cvxpy", ("screwgrasp bench socp --n 200 --json",), 20, _socp),
+    Measurement("socp", "SOCP fast path vs cvxpy", ("screwgrasp bench socp --n 200 --json",), 10, _socp),
     Measurement(
         "datagen",
         "training data, v1 / v2, on a short run (a few cuboids each, a fresh `--out`)",
@@ -236,7 +236,7 @@ REGISTRY: tuple[Measurement, ...] = (
             f"screwgrasp datagen --family {f} --cuboids {n} --out out/numbers/datagen-{f} --json"
             for f, n in DATAGEN_CUBOIDS.items()
         ),
-        90,
+        45,
         _datagen,
         fresh=tuple(f"out/numbers/datagen-{f}" for f in DATAGEN_CUBOIDS),
     ),
@@ -244,39 +244,39 @@ REGISTRY: tuple[Measurement, ...] = (
         "model-eval",
         "network ranking, 20 fresh cuboids of each family",
         tuple(f"screwgrasp model eval --family {f} --cuboids 20 --json" for f in ("v1", "v2")),
-        150,
+        60,
         _model_eval,
     ),
     Measurement(
-        "network", "network inference, 1,000 pairs", ("screwgrasp bench network --pairs 1000 --json",), 20, _network
+        "network", "network inference, 1,000 pairs", ("screwgrasp bench network --pairs 1000 --json",), 5, _network
     ),
     Measurement(
         "cloud",
         "robust box against the truth, 16 × 7 × 21 cm, 20,000 points",
         ("screwgrasp bench cloud --seeds 5 --json",),
-        150,
+        10,
         _cloud,
     ),
     Measurement(
         "plan",
         "planner, 20,000 points, 1 mm noise, 2 % strays",
         ("screwgrasp bench plan --points 20000 --noise 0.001 --outliers 0.02 --json",),
-        20,
+        5,
         _plan,
     ),
-    Measurement("real-fge", "FGE / FGE@1, real clouds, pivot", ("screwgrasp bench real-fge --json",), 20, _real_fge),
+    Measurement("real-fge", "FGE / FGE@1, real clouds, pivot", ("screwgrasp bench real-fge --json",), 5, _real_fge),
     Measurement(
         "service-latency",
         "service over loopback, 20,000 points, 100 requests a transport",
         (".venv/bin/python bench/service_latency.py --json",),
-        60,
+        20,
         _service,
     ),
     Measurement(
         "load",
         "load, 16 clients × 60 s, 2 service workers (locust)",
         ("bench/load_test.sh 16 60 2",),
-        100,
+        70,
         _load,
         read=read_locust_csv("out/locust_stats.csv"),
         fresh=("out/locust_stats.csv",),
@@ -285,14 +285,14 @@ REGISTRY: tuple[Measurement, ...] = (
         "fge-worker",
         "FGE worker, 200 trials of 3,000 points",
         ("screwgrasp bench fge --trials 200 --json",),
-        100,
+        40,
         _fge_worker,
     ),
     Measurement(
         "study-400",
         "the 400-trial protocol (40 objects × 10 random screws), D415 sensor",
         (_study("study-400", "--objects 40 --screws 10 --tasks random --task-trials 0"),),
-        120,
+        60,
         _study_400,
         read=read_study,
         fresh=("out/numbers/study-400",),
@@ -304,17 +304,17 @@ REGISTRY: tuple[Measurement, ...] = (
             _study(f"tasks-{seed}", f"--objects 0 --screws 0 --tasks pivot,pour,screw --task-trials 20 --seed {seed}")
             for seed in (0, 1)
         ),
-        420,
+        400,
         _tasks,
         read=read_study,
         fresh=("out/numbers/tasks-0", "out/numbers/tasks-1"),
     ),
-    Measurement("client-check", "client install", ("make client-check",), 90, _client, read=read_client_check),
+    Measurement("client-check", "client install", ("make client-check",), 30, _client, read=read_client_check),
     Measurement(
         "demo",
         "the demo, once installed",
         ("screwgrasp demo --out out/numbers/demo --json",),
-        90,
+        50,
         _demo,
         read=read_study,
         row=False,
@@ -323,7 +323,7 @@ REGISTRY: tuple[Measurement, ...] = (
         "tests",
         "the tests (`make test`'s selection), once installed",
         (".venv/bin/python -m pytest -q --junitxml=out/numbers/tests.xml",),
-        200,
+        120,
         _tests,
         read=read_junit("out/numbers/tests.xml"),
         fresh=("out/numbers/tests.xml",),
