@@ -76,28 +76,35 @@ def numbers_run(
 @numbers_app.command("render")
 def numbers_render(
     numbers: Annotated[Path, typer.Option("--numbers", help="The numbers file.")] = NUMBERS,
-    readme: Annotated[Path, typer.Option("--readme", help="The file whose regions are rewritten.")] = REPO
+    readme: Annotated[Path, typer.Option("--readme", help="The README whose regions are rewritten.")] = REPO
     / "README.md",
     check: Annotated[bool, typer.Option("--check", help="Write nothing; exit 1 if a region differs.")] = False,
 ) -> None:
-    """Rewrite README.md's ``<!-- numbers:NAME -->`` regions from numbers.json alone."""
-    from screwgrasp.numbers.readme import regions, render
+    """Rewrite the ``<!-- numbers:NAME -->`` regions of README.md and the docs from numbers.json alone."""
+    from screwgrasp.numbers.readme import DOC_REGIONS, REGIONS, regions, render
     from screwgrasp.numbers.runner import load_numbers
 
-    text = readme.read_text()
-    try:
-        new = render(text, load_numbers(numbers))
-    except (KeyError, ValueError) as exc:
-        typer.echo(f"error: {exc.args[0]}", err=True)
-        raise typer.Exit(code=2) from None
-    old_regions, new_regions = regions(text), regions(new)
-    changed = [name for name in new_regions if old_regions[name] != new_regions[name]]
-    if check:
+    doc = load_numbers(numbers)
+    files = [(readme, REGIONS)] + [(REPO / name, known) for name, known in DOC_REGIONS.items()]
+    stale = []
+    for path, known in files:
+        text = path.read_text()
+        try:
+            new = render(text, doc, known)
+        except (KeyError, ValueError) as exc:
+            typer.echo(f"error: {path}: {exc.args[0]}", err=True)
+            raise typer.Exit(code=2) from None
+        old_regions, new_regions = regions(text), regions(new)
+        changed = [name for name in new_regions if old_regions[name] != new_regions[name]]
+        if check:
+            if changed:
+                stale.append(f"{path}: {', '.join(changed)}")
+            continue
         if changed:
-            typer.echo(f"{readme}: regions differ from {numbers}: {', '.join(changed)}", err=True)
+            path.write_text(new)
+        typer.echo(f"{path}: {len(changed)} of {len(new_regions)} regions rewritten ({', '.join(changed) or 'none'})")
+    if check:
+        if stale:
+            typer.echo(f"regions differ from {numbers}: {'; '.join(stale)}", err=True)
             raise typer.Exit(code=1)
-        typer.echo(f"{readme}: every region matches {numbers}")
-        return
-    if changed:
-        readme.write_text(new)
-    typer.echo(f"{readme}: {len(changed)} of {len(new_regions)} regions rewritten ({', '.join(changed) or 'none'})")
+        typer.echo(f"every region matches {numbers}")

@@ -13,7 +13,7 @@ import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from screwgrasp.numbers.entries import REGISTRY, by_name
+from screwgrasp.numbers.entries import PAPER_ROBOT, REGISTRY, by_name, percent
 from screwgrasp.numbers.measurement import CommandRun
 
 #: One marked region: its name and the text between the markers.
@@ -110,7 +110,76 @@ REGIONS: dict[str, Callable[[Mapping[str, Any]], str]] = {
     "metric-example": metric_example,
     "total-time": total_time,
 }
-BLOCKS = frozenset({"measured"})
+
+
+def _task_table(doc: Mapping[str, Any]) -> str:
+    """docs/harness.md's task-success table: ours and the baseline per task and seed, both seeds."""
+    runs = runs_of(doc, "tasks")
+    by_seed = [run.raw["summary"]["by_task"] for run in runs]
+    asks = {"pivot": "≥ 90 %", "pour": "≥ 95 %", "screw": "≥ 80 %"}
+    turn = {"pivot": "30°", "pour": "90°", "screw": "90°"}
+    lines = [
+        "| task | ours, seed 0 | baseline, seed 0 | ours, seed 1 | baseline, seed 1 | both seeds, ours vs baseline "
+        "| issue #10 asks | paper (real Panda) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for task, paper in PAPER_ROBOT.items():
+        cells = []
+        for t in by_seed:
+            cells += [
+                f"**{t[task]['ours_success']}/{t[task]['executed']}**",
+                f"{t[task]['baseline_success']}/{t[task]['executed']}",
+            ]
+        ours = sum(t[task]["ours_success"] for t in by_seed)
+        base = sum(t[task]["baseline_success"] for t in by_seed)
+        runs_n = sum(t[task]["executed"] for t in by_seed)
+        both = f"**{ours}/{runs_n}** vs {base}/{runs_n}"
+        lines.append(
+            f"| {task} ({turn.get(task, '')}) | {' | '.join(cells)} | {both} | {asks.get(task, '')} | {paper} |"
+        )
+    errors = sum(t[task]["plan_errors"] for t in by_seed for task in t)
+    trials = sum(t[task]["trials"] for t in by_seed for task in t)
+    lines += ["", f"Plan errors: {errors} of {trials} trials (`make numbers`, docs/numbers.json)."]
+    return "\n".join(lines)
+
+
+def _study_table(doc: Mapping[str, Any]) -> str:
+    """docs/harness.md's FGE table of the 400-trial protocol: the network and both baselines, one run."""
+    overall = runs_of(doc, "study-400")[0].raw["report"]["overall"]
+    names = {
+        "network": "**screwgrasp (network `v2`)**",
+        "random": "random ranking (mean of 1,000 draws per trial)",
+        "centre": "pose nearest the box centre",
+    }
+    lines = [
+        "| ranking (same run) | FGE median | FGE ≥ 0.9 | FGE@1 median | FGE@1 ≥ 0.9 |",
+        "| --- | ---: | ---: | ---: | ---: |",
+    ]
+    for key, label in names.items():
+        score = overall["scores"][key]
+        lines.append(
+            f"| {label} | {score['fge']['median']:.3f} | {percent(score['fge']['fraction_ge_0_9'])} | "
+            f"{score['fge_at_1']['median']:.3f} | {percent(score['fge_at_1']['fraction_ge_0_9'])} |"
+        )
+    return "\n".join(lines)
+
+
+def _plan_row(doc: Mapping[str, Any]) -> str:
+    """docs/planner.md's 20,000-point row of the latency table."""
+    raw = runs_of(doc, "plan")[0].raw
+    stages = raw["stages_ms"]
+    order = ("validate", "condition", "box", "faces", "score", "region", "poses")
+    cells = " | ".join(f"{stages[name]:.2f}" for name in order)
+    # the cells between the row's outer pipes: the markers sit inside the first and last cells
+    return f"{raw['points']:,} | **{raw['p50_ms']:.1f}** | **{raw['p99_ms']:.1f}** | {cells}"
+
+
+#: The regions of the docs that ``render`` rewrites too, by file (relative to the repository).
+DOC_REGIONS: dict[str, dict[str, Callable[[Mapping[str, Any]], str]]] = {
+    "docs/harness.md": {"tasks-table": _task_table, "study-400-table": _study_table},
+    "docs/planner.md": {"plan-20k": _plan_row},
+}
+BLOCKS = frozenset({"measured", "tasks-table", "study-400-table"})
 
 
 def regions(text: str) -> dict[str, str]:
@@ -128,20 +197,28 @@ def regions(text: str) -> dict[str, str]:
     return dict(found)
 
 
-def render(text: str, doc: Mapping[str, Any]) -> str:
+def render(
+    text: str, doc: Mapping[str, Any], known: Mapping[str, Callable[[Mapping[str, Any]], str]] | None = None
+) -> str:
     """``text`` with every region's body rewritten from ``doc``; everything outside the markers kept.
+
+    Args:
+        text: README.md's text, or a doc's (then ``known`` is its :data:`DOC_REGIONS` entry).
+        doc: The numbers.
+        known: The regions the text may hold (README.md's :data:`REGIONS` by default).
 
     Raises:
         ValueError: unpaired markers, or a region no renderer knows.
         KeyError: numbers.json lacks a measurement a region needs.
     """
-    unknown = set(regions(text)) - set(REGIONS)
+    renderers = REGIONS if known is None else known
+    unknown = set(regions(text)) - set(renderers)
     if unknown:
-        raise ValueError(f"unknown numbers regions {sorted(unknown)}; known: {sorted(REGIONS)}")
+        raise ValueError(f"unknown numbers regions {sorted(unknown)}; known: {sorted(renderers)}")
 
     def body(match: re.Match[str]) -> str:
         name = match["name"]
-        new = REGIONS[name](doc)
+        new = renderers[name](doc)
         if name in BLOCKS:
             new = f"\n\n{new}\n\n"
         return f"{OPEN}{name} -->{new}{CLOSE}"

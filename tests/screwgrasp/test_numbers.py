@@ -221,3 +221,45 @@ def test_argv_runs_readme_commands_with_this_interpreter():
     assert argv(".venv/bin/python bench/service_latency.py --json")[:2] == [sys.executable, "bench/service_latency.py"]
     assert argv("bench/load_test.sh 16 60 2") == ["bash", "bench/load_test.sh", "16", "60", "2"]
     assert argv("make client-check") == ["make", "client-check"]
+
+
+def test_the_docs_regions_are_what_render_makes_of_the_committed_numbers():
+    from screwgrasp.numbers.readme import DOC_REGIONS
+
+    doc = json.loads(NUMBERS.read_text())
+    for name, known in DOC_REGIONS.items():
+        text = (REPO / name).read_text()
+        assert set(regions(text)) == set(known), name  # every region of the doc is there, once
+        assert render(text, doc, known) == text, (
+            f"{name} differs from docs/numbers.json: run `screwgrasp numbers render`"
+        )
+
+
+def test_the_task_table_adds_up_the_seeds():
+    """The docs' task table from hand-written study summaries (the oracle: the counts added by hand)."""
+    from screwgrasp.numbers.readme import DOC_REGIONS
+
+    def seed(pivot, pour, screw):
+        return {
+            "command": "x",
+            "wall_s": 1.0,
+            "raw": {
+                "summary": {
+                    "by_task": {
+                        task: {"trials": 20, "executed": 20, "ours_success": o, "baseline_success": b, "plan_errors": e}
+                        for task, (o, b, e) in zip(("pivot", "pour", "screw"), (pivot, pour, screw), strict=True)
+                    }
+                }
+            },
+        }
+
+    doc = {
+        "measurements": {
+            "tasks": {"runs": [seed((20, 9, 0), (19, 18, 1), (16, 17, 0)), seed((18, 11, 0), (20, 14, 0), (17, 20, 2))]}
+        }
+    }
+    table = DOC_REGIONS["docs/harness.md"]["tasks-table"](doc)
+    assert "| pivot (30°) | **20/20** | 9/20 | **18/20** | 11/20 | **38/40** vs 20/40 |" in table
+    assert "| pour (90°) | **19/20** | 18/20 | **20/20** | 14/20 | **39/40** vs 32/40 |" in table
+    assert "| screw (90°) | **16/20** | 17/20 | **17/20** | 20/20 | **33/40** vs 37/40 |" in table
+    assert "Plan errors: 3 of 120 trials" in table
