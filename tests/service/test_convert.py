@@ -169,3 +169,14 @@ def test_plan_body_carries_the_cloud_and_is_a_plan_response():
     wire = PlanResponse.model_validate(body)  # exactly the schema's fields, no extra ones
     assert wire.model_dump(mode="json")["cloud"] == body["cloud"]
     assert set(PlanResponse.model_json_schema()["properties"]) == set(body)
+
+
+def test_the_fge_wire_schema_mirrors_the_domain_result_field_for_field():
+    """FgeOut (wire) and FgeResult (domain) are kept apart on purpose; this holds them to one list of fields."""
+    import dataclasses
+
+    from service.planner.fge import BaselineScores, FgeResult
+    from service.schemas import BaselineOut, FgeOut
+
+    assert [f.name for f in dataclasses.fields(FgeResult)] == list(FgeOut.model_fields)
+    assert [f.name for f in dataclasses.fields(BaselineScores)] == list(BaselineOut.model_fields)
