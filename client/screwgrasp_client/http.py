@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from typing import Any, Generic, Literal, TypeVar
@@ -133,7 +134,7 @@ TransportT = TypeVar("TransportT", httpx.BaseTransport, httpx.AsyncBaseTransport
 HttpT = TypeVar("HttpT", httpx.Client, httpx.AsyncClient)
 
 
-class _Base(Generic[TransportT, HttpT]):
+class _Base(ABC, Generic[TransportT, HttpT]):
     """What the sync and async clients share: the options, the retry policy and the httpx client."""
 
     _http: HttpT
@@ -155,8 +156,9 @@ class _Base(Generic[TransportT, HttpT]):
         self._timeout = timeout
         self._http = self._make_http(transport)
 
+    @abstractmethod
     def _make_http(self, transport: TransportT | None) -> HttpT:
-        raise NotImplementedError
+        """The httpx client (sync or async) on ``transport``."""
 
     @contextmanager
     def _transport_errors(self) -> Iterator[None]:
