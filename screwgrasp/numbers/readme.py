@@ -174,12 +174,73 @@ def _plan_row(doc: Mapping[str, Any]) -> str:
     return f"{raw['points']:,} | **{raw['p50_ms']:.1f}** | **{raw['p99_ms']:.1f}** | {cells}"
 
 
+def _signed(values: list[float], digits: int) -> str:
+    return ", ".join(f"{v:+.{digits}f}".replace("-", "−") for v in values)
+
+
+def _cloud_extents(doc: Mapping[str, Any]) -> str:
+    """docs/geometry.md's table of the robust box against the truth (``bench cloud``), mm."""
+    raw = runs_of(doc, "cloud")[0].raw
+    lines = [
+        "| cloud | robust: mean error | robust: largest \\|error\\| | min/max: mean error | plans (of 5) |",
+        "| --- | --- | --- | --- | ---: |",
+    ]
+    for row in raw["extents"]:
+        case = re.sub(r"(\d{4,})", lambda m: f"{int(m.group(1)):,}", row["case"]).replace("%", " %")
+        largest = ", ".join(f"{v:.2f}" for v in row["robust_max_abs_mm"])
+        lines.append(
+            f"| {case} | {_signed(row['robust_mean_mm'], 2)} | {largest} | {_signed(row['raw_mean_mm'], 1)} "
+            f"| {row['planned']} |"
+        )
+    return "\n".join(lines)
+
+
+def _cloud_real(doc: Mapping[str, Any]) -> str:
+    """docs/geometry.md's table of the real clouds: raw fit, robust fit and the true box, mm."""
+    names = {"cheezit_cracker_box": "CheezIt cracker box", "domino_sugar_box": "Domino sugar box"}
+    lines = [
+        "| cloud | raw (min/max) | robust | true (YCB) | robust nearer? |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for row in runs_of(doc, "cloud")[0].raw["real"]:
+
+        def box(values: list[float]) -> str:
+            return " × ".join(f"{v:.1f}" for v in values)
+
+        nearer = ", ".join("yes" if c else "**no**" for c in row["closer"])
+        true = " × ".join(f"{v:.0f}" for v in row["true_mm"])
+        label = f"{names.get(row['cloud'], row['cloud'])} ({row['points']:,} points)"
+        lines.append(f"| {label} | {box(row['raw_mm'])} | {box(row['robust_mm'])} | {true} | {nearer} |")
+    return "\n".join(lines)
+
+
+def _real_fge(doc: Mapping[str, Any]) -> str:
+    """docs/fge.md's table of FGE on the real clouds, with both baselines of the same run."""
+    names = {"cheezit_cracker_box": ("CheezIt", "0.99"), "domino_sugar_box": ("Domino sugar", "0.784")}
+    lines = [
+        "| cloud | edge | occupied cells | FGE | FGE@1 | random FGE | random FGE@1 | centre FGE | centre FGE@1 "
+        "| paper's mean FGE |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for row in runs_of(doc, "real-fge")[0].raw:
+        name, paper = names.get(row["cloud"], (row["cloud"], "—"))
+        rnd, ctr = row["baselines"]["random"], row["baselines"]["centre"]
+        lines.append(
+            f"| {name} | {row['edge'].replace('-', '−')} | {row['occupied_cells']} | **{row['fge']:.3f}** "
+            f"| **{row['fge_at_1']:.3f}** | {rnd['fge']:.3f} | {rnd['fge_at_1']:.3f} | {ctr['fge']:.3f} "
+            f"| {ctr['fge_at_1']:.3f} | {paper} |"
+        )
+    return "\n".join(lines)
+
+
 #: The regions of the docs that ``render`` rewrites too, by file (relative to the repository).
 DOC_REGIONS: dict[str, dict[str, Callable[[Mapping[str, Any]], str]]] = {
     "docs/harness.md": {"tasks-table": _task_table, "study-400-table": _study_table},
     "docs/planner.md": {"plan-20k": _plan_row},
+    "docs/geometry.md": {"cloud-extents": _cloud_extents, "cloud-real": _cloud_real},
+    "docs/fge.md": {"real-fge-table": _real_fge},
 }
-BLOCKS = frozenset({"measured", "tasks-table", "study-400-table"})
+BLOCKS = frozenset({"measured", "tasks-table", "study-400-table", "cloud-extents", "cloud-real", "real-fge-table"})
 
 
 def regions(text: str) -> dict[str, str]:
