@@ -227,6 +227,41 @@ class SurfaceEnvelope:
         return np.asarray(np.maximum(plus[cx, cz] - y_centre, minus[cx, cz] + y_centre), dtype=np.float64)
 
 
+def _crest_lean(outward: Array, centres: Array) -> Array:
+    """How much each cell of a row must lean at least, by the convexity of the body's section.
+
+    The crest is the measured cell nearest the box's mid-plane ``x = 0`` (a box is flat, a body of
+    revolution standing in it is highest there; the outermost contact is no guide: flying pixels at
+    a flank reach past the surface). Outwards from it a convex section's tangent leans at least as
+    much as its secant from the crest, and a circle's (a can's) twice as much: ``y = sqrt(r^2 - x^2)``
+    drops ``r - y ~ x^2 / 2r`` by ``x``, a secant of ``x / 2r`` where the tangent is ``x / r``. So a
+    cell leans at least twice the secant from the crest to any cell between, the largest of them
+    (a cell that rises past the crest is noise, or a stray, and counts 0).
+
+    Args:
+        outward: ``|y|`` of each side's measured contact, shape (nx - 1, R, 2) for R rows, NaN
+            where not measured.
+        centres: The cells' centres along x, shape (nx - 1,), metres.
+
+    Returns:
+        Shape (nx - 1, R, 2), dimensionless; 0 in a row and side with no measured cell.
+    """
+    crest = np.argmin(np.where(np.isfinite(outward), np.abs(centres)[:, None, None], np.inf), axis=0)  # (R, 2)
+    has = np.asarray(np.isfinite(outward).any(axis=0))  # (R, 2)
+    top = np.take_along_axis(outward, crest[None], axis=0)  # (1, R, 2)
+    span = np.abs(centres[:, None, None] - centres[crest][None])  # (nx - 1, R, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        secant = np.where(span > 0.0, 2.0 * (top - outward) / np.where(span > 0.0, span, 1.0), 0.0)
+    secant = np.where(np.isfinite(secant) & has[None], np.maximum(secant, 0.0), 0.0)
+    column = np.arange(outward.shape[0])[:, None, None]
+    right = np.where(column >= crest[None], secant, 0.0)
+    left = np.where(column <= crest[None], secant, 0.0)
+    return np.asarray(
+        np.maximum(np.maximum.accumulate(right, axis=0), np.maximum.accumulate(left[::-1], axis=0)[::-1]),
+        dtype=np.float64,
+    )
+
+
 def contacts_and_slopes(face: FaceCloud, cells: NDArray[np.int64]) -> tuple[CellContacts, Array]:
     """The cells' contacts and how steeply the measured surface leans against the jaw plane there.
 
@@ -285,26 +320,8 @@ def contacts_and_slopes(face: FaceCloud, cells: NDArray[np.int64]) -> tuple[Cell
     grid_rows = near_rows + 1
     inner = y[1:-1][:, grid_rows]  # (n_x, R, 2)
     along_x = lean(inner, y[:-2][:, grid_rows], y[2:][:, grid_rows], pitch_x)  # (n_x, R, 2)
-    # Convexity: the crest is the measured cell nearest the box's mid-plane x = 0 (a box is flat, a
-    # body of revolution standing in it is highest there; the outermost contact is no guide: flying
-    # pixels at a flank reach past the surface). Outwards from it a convex section's tangent leans
-    # at least as much as its secant from the crest, and a circle's (a can's) twice as much:
-    # ``y = sqrt(r^2 - x^2)`` drops ``r - y ~ x^2 / 2r`` by ``x``, a secant of ``x / 2r`` where the
-    # tangent is ``x / r``. So a cell leans at least twice the secant from the crest to any cell
-    # between, the largest of them (a cell that rises past the crest is noise, or a stray).
-    outward = np.abs(inner)
     centres = cell_centres(xs, zs, np.stack([np.arange(n_x), np.zeros(n_x, dtype=np.int64)], axis=1))[:, 0]
-    crest = np.argmin(np.where(np.isfinite(outward), np.abs(centres)[:, None, None], np.inf), axis=0)  # (R, 2)
-    has = np.asarray(np.isfinite(outward).any(axis=0))  # (R, 2)
-    top = np.take_along_axis(outward, crest[None], axis=0)  # (1, R, 2)
-    span = np.abs(centres[:, None, None] - centres[crest][None])  # (n_x, R, 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        secant = np.where(span > 0.0, 2.0 * (top - outward) / np.where(span > 0.0, span, 1.0), 0.0)
-    secant = np.where(np.isfinite(secant) & has[None], np.maximum(secant, 0.0), 0.0)
-    column = np.arange(n_x)[:, None, None]
-    right = np.where(column >= crest[None], secant, 0.0)
-    left = np.where(column <= crest[None], secant, 0.0)
-    convex = np.maximum(np.maximum.accumulate(right, axis=0), np.maximum.accumulate(left[::-1], axis=0)[::-1])
+    convex = _crest_lean(np.abs(inner), centres)
     propagated = np.maximum(along_x, convex)
     row_of = np.searchsorted(near_rows, cells[:, 1])
     i, j = cells[:, 0], cells[:, 1] + 1
