@@ -264,6 +264,17 @@ REGISTRY: tuple[Measurement, ...] = (
         5,
         _plan,
     ),
+    Measurement(
+        "plan-sizes",
+        "planner at 2,000 and 200,000 points (docs/planner.md's table)",
+        (
+            "screwgrasp bench plan --points 2000 --noise 0.001 --outliers 0.02 --json",
+            "screwgrasp bench plan --points 200000 --noise 0.001 --outliers 0.02 --json",
+        ),
+        40,
+        lambda runs: ", ".join(f"{run.raw['points']:,} points: p50 {run.raw['p50_ms']:.1f} ms" for run in runs),
+        row=False,
+    ),
     Measurement("real-fge", "FGE / FGE@1, real clouds, pivot", ("screwgrasp bench real-fge --json",), 5, _real_fge),
     Measurement(
         "service-latency",

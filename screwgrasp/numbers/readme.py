@@ -164,14 +164,23 @@ def _study_table(doc: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _plan_row(doc: Mapping[str, Any]) -> str:
-    """docs/planner.md's 20,000-point row of the latency table."""
-    raw = runs_of(doc, "plan")[0].raw
+def _plan_cells(raw: Mapping[str, Any], bold: bool = False) -> str:
+    """A row of docs/planner.md's latency table from ``bench plan --json``, between its outer pipes."""
     stages = raw["stages_ms"]
     order = ("validate", "condition", "box", "faces", "score", "region", "poses")
     cells = " | ".join(f"{stages[name]:.2f}" for name in order)
-    # the cells between the row's outer pipes: the markers sit inside the first and last cells
-    return f"{raw['points']:,} | **{raw['p50_ms']:.1f}** | **{raw['p99_ms']:.1f}** | {cells}"
+    mark = "**" if bold else ""
+    return f"{raw['points']:,} | {mark}{raw['p50_ms']:.1f}{mark} | {mark}{raw['p99_ms']:.1f}{mark} | {cells}"
+
+
+def _plan_row(doc: Mapping[str, Any]) -> str:
+    """docs/planner.md's 20,000-point row (the markers sit inside the row's first and last cells)."""
+    return _plan_cells(runs_of(doc, "plan")[0].raw, bold=True)
+
+
+def _plan_size(index: int) -> Callable[[Mapping[str, Any]], str]:
+    """docs/planner.md's 2,000-point (0) or 200,000-point (1) row."""
+    return lambda doc: _plan_cells(runs_of(doc, "plan-sizes")[index].raw)
 
 
 def _signed(values: list[float], digits: int) -> str:
@@ -236,7 +245,7 @@ def _real_fge(doc: Mapping[str, Any]) -> str:
 #: The regions of the docs that ``render`` rewrites too, by file (relative to the repository).
 DOC_REGIONS: dict[str, dict[str, Callable[[Mapping[str, Any]], str]]] = {
     "docs/harness.md": {"tasks-table": _task_table, "study-400-table": _study_table},
-    "docs/planner.md": {"plan-20k": _plan_row},
+    "docs/planner.md": {"plan-2k": _plan_size(0), "plan-20k": _plan_row, "plan-200k": _plan_size(1)},
     "docs/geometry.md": {"cloud-extents": _cloud_extents, "cloud-real": _cloud_real},
     "docs/fge.md": {"real-fge-table": _real_fge},
 }
