@@ -21,11 +21,8 @@ def bench_socp(
     """Time the fast conic path against the cvxpy reference on the same random instances."""
     from screwgrasp.benchmarks.socp import run_socp_benchmark
 
-    advance, close = progress_bar(n, "cvxpy reference")
-    try:
+    with progress_bar(n, "cvxpy reference") as advance:
         result = run_socp_benchmark(n=n, seed=seed, progress=advance)
-    finally:
-        close()
     if as_json:
         print_json(result.to_dict())
         return
@@ -102,11 +99,8 @@ def bench_cloud(
 
     shared = os.environ.get("SCREWGRASP_SHARED_DATA") or Path(__file__).resolve().parents[3] / "shared" / "data"
     folder = real_clouds or Path(shared) / "real_clouds"
-    advance, close = progress_bar(10, "cases")
-    try:
+    with progress_bar(10, "cases") as advance:
         result = run_cloud_benchmark(seeds=seeds, real_clouds=folder, progress=advance)
-    finally:
-        close()
     if as_json:
         print_json(result.to_dict())
         return

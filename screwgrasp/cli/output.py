@@ -55,9 +55,17 @@ def _report(exc: ScrewGraspError, as_json: bool) -> None:
     raise typer.Exit(code=2 if isinstance(exc, RequestError) else 1)
 
 
-def progress_bar(total: int, description: str) -> tuple[Callable[[int], None], Callable[[], None]]:
-    """A progress bar on stderr (tqdm, as the library's jobs use), gone when closed: ``(advance, close)``."""
+@contextmanager
+def progress_bar(total: int, description: str) -> Iterator[Callable[[int], None]]:
+    """A progress bar on stderr (tqdm, as the library's jobs use) for the ``with`` block, gone after it.
+
+    Yields:
+        ``advance(n)``: move the bar on by ``n``.
+    """
     from tqdm import tqdm
 
     bar = tqdm(total=total, desc=description, leave=False)
-    return bar.update, bar.close
+    try:
+        yield bar.update
+    finally:
+        bar.close()
