@@ -322,25 +322,31 @@ class EvaluationRequest(WireModel):
     m: int | None = Field(None, ge=2, le=10000, description="SOCP cells compared (m > k).")
 
 
+_FGE_DOC = "Best normalised SOCP eta among the ranking's top k, in [0, 1]; null when every pair is infeasible."
+_FGE_AT_1_DOC = "Normalised SOCP eta of the ranking's top cell over all occupied cells, in [0, 1]."
+
+
 class BaselineOut(WireModel):
     """FGE and FGE@1 of a baseline ranking."""
 
-    fge: float | None
-    fge_at_1: float | None
+    fge: float | None = Field(description=_FGE_DOC)
+    fge_at_1: float | None = Field(description=_FGE_AT_1_DOC)
 
 
 class FgeOut(WireModel):
-    """FGE of one trial (``screwgrasp fge eval --json``)."""
+    """FGE of one trial (``screwgrasp fge eval --json``); etas within 1e-8 N m of each other are ties."""
 
-    fge: float | None
-    fge_at_1: float | None
-    k: int
-    m: int
-    occupied_cells: int
-    infeasible_cells: int
-    eta_best_network: float | None
-    eta_best_socp: float | None
-    baselines: dict[str, BaselineOut]
+    fge: float | None = Field(description=_FGE_DOC.replace("ranking's", "network's"))
+    fge_at_1: float | None = Field(description=_FGE_AT_1_DOC.replace("ranking's", "network's"))
+    k: int = Field(description="Network cells compared.")
+    m: int = Field(description="SOCP cells compared.")
+    occupied_cells: int = Field(description="Occupied cells on all candidate face pairs.")
+    infeasible_cells: int = Field(description="Occupied cells the SOCP finds infeasible.")
+    eta_best_network: float | None = Field(description="SOCP eta of the network's top cell, N m; null when infeasible.")
+    eta_best_socp: float | None = Field(description="Best SOCP eta over the occupied cells, N m.")
+    baselines: dict[str, BaselineOut] = Field(
+        description="random (mean over draws) and centre (nearest the box centre)."
+    )
 
 
 class ErrorOut(WireModel):

@@ -11,7 +11,7 @@ from screwgrasp_client.errors import (
     TransportError,
 )
 from screwgrasp_client.http import AsyncGraspClient, GraspClient
-from screwgrasp_client.types import CloudReport, Evaluation, MetricResult, PlanResult, Pose
+from screwgrasp_client.types import CloudReport, Evaluation, MetricResult, PlanResult, Pose, SupportPlane
 
 __all__ = [
     "AsyncGraspClient",
@@ -29,6 +29,7 @@ __all__ = [
     "RequestTimeoutError",
     "ServerError",
     "ServiceUnavailableError",
+    "SupportPlane",
     "TransportError",
 ]
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -107,62 +107,72 @@ class Pose:
         )
 
 
+#: The plan option ``cloud_filter``.
+CloudFilter = Literal["robust", "none"]
+#: The plan option ``segment``.
+Segment = Literal["none", "auto"]
+#: How the service estimated the box's extents.
+Estimator = Literal["edge_fit", "min_max"]
+
+
+@dataclass(frozen=True)
+class SupportPlane:
+    """The support plane the service removed (``segment="auto"``), request frame."""
+
+    #: Unit normal, pointing up, shape (3,).
+    normal: Array
+    #: ``normal . x = offset`` on the plane, metres.
+    offset: float
+    #: Points removed with the plane.
+    points: int
+
+
 @dataclass(frozen=True)
 class CloudReport:
-    """What the service's cloud conditioning kept and removed (point counts).
+    """What the service's cloud conditioning kept and removed: ``received = kept + outliers + support + other``."""
 
-    ``received = kept + outliers + support + other``.
-
-    Attributes:
-        received: Points in the request.
-        kept: Points the box, the region and the poses are built on.
-        outliers: Removed by the statistical filter (``cloud_filter="robust"``).
-        support: Removed as the support plane (``segment="auto"``).
-        other: Points of other clusters, or of clusters too small to be an object.
-        clusters: Clusters found (1 with ``segment="none"``).
-        cloud_filter: ``robust`` or ``none``.
-        segment: ``none`` or ``auto``.
-        estimator: How the box extents were estimated: ``edge_fit`` or ``min_max``.
-        noise_m: The depth noise the edge fit estimated, metres; ``None`` with ``min_max``.
-        support_plane_normal: Unit normal (pointing up) of the support plane removed, shape (3,),
-            or ``None``.
-        support_plane_offset: ``normal . x = offset`` on that plane, metres, or ``None``.
-        support_plane_points: Points removed with that plane, or ``None``.
-    """
-
+    #: Points in the request.
     received: int
+    #: Points the box, the region and the poses are built on.
     kept: int
+    #: Removed by the statistical filter (``cloud_filter="robust"``).
     outliers: int
+    #: Removed as the support plane (``segment="auto"``).
     support: int
+    #: Points of other clusters, or of clusters too small to be an object.
     other: int
+    #: Clusters found (1 with ``segment="none"``).
     clusters: int
-    cloud_filter: str
-    segment: str
-    estimator: str
+    #: The filter that ran.
+    cloud_filter: CloudFilter
+    #: The segmentation that ran.
+    segment: Segment
+    #: How the box extents were estimated.
+    estimator: Estimator
+    #: The depth noise the edge fit estimated, metres; ``None`` with ``min_max``.
     noise_m: float | None = None
-    support_plane_normal: Array | None = None
-    support_plane_offset: float | None = None
-    support_plane_points: int | None = None
+    #: The support plane removed, or ``None``.
+    support_plane: SupportPlane | None = None
 
     @classmethod
     def from_json(cls, body: dict[str, Any]) -> CloudReport:
         """Parse the ``cloud`` of a plan response."""
         plane = body.get("support_plane")
         noise = body.get("noise_m")
+        counts = {name: int(body[name]) for name in ("received", "kept", "outliers", "support", "other", "clusters")}
         return cls(
-            received=int(body["received"]),
-            kept=int(body["kept"]),
-            outliers=int(body["outliers"]),
-            support=int(body["support"]),
-            other=int(body["other"]),
-            clusters=int(body["clusters"]),
-            cloud_filter=str(body["cloud_filter"]),
-            segment=str(body["segment"]),
-            estimator=str(body["estimator"]),
+            **counts,
+            cloud_filter=cast(CloudFilter, str(body["cloud_filter"])),
+            segment=cast(Segment, str(body["segment"])),
+            estimator=cast(Estimator, str(body["estimator"])),
             noise_m=None if noise is None else float(noise),
-            support_plane_normal=None if plane is None else np.asarray(plane["normal"], dtype=np.float64),
-            support_plane_offset=None if plane is None else float(plane["offset"]),
-            support_plane_points=None if plane is None else int(plane["points"]),
+            support_plane=None
+            if plane is None
+            else SupportPlane(
+                normal=np.asarray(plane["normal"], dtype=np.float64),
+                offset=float(plane["offset"]),
+                points=int(plane["points"]),
+            ),
         )
 
 

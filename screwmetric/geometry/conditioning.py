@@ -49,8 +49,10 @@ Segment = Literal["none", "auto"]
 class CloudReport:
     """What conditioning did to one received cloud (point counts).
 
+    Every received point is counted once: ``received = kept + outliers + support + other`` is a
+    property, so the counts cannot disagree.
+
     Attributes:
-        received: Points in the request.
         kept: Points the box, the region and the poses are built on.
         outliers: Removed by the statistical filter.
         support: Removed as the support plane (``segment="auto"``).
@@ -64,7 +66,6 @@ class CloudReport:
         support_plane: The plane removed, if any.
     """
 
-    received: int
     kept: int
     outliers: int
     support: int
@@ -75,6 +76,11 @@ class CloudReport:
     estimator: str
     noise: float | None = None
     support_plane: SupportPlane | None = None
+
+    @property
+    def received(self) -> int:
+        """Points in the request: ``kept + outliers + support + other``."""
+        return self.kept + self.outliers + self.support + self.other
 
 
 @dataclass(frozen=True)
@@ -174,7 +180,6 @@ def condition_cloud(
         rows = rows[~out]
         spacing = density.spacing
     report = CloudReport(
-        received=received,
         kept=int(rows.shape[0]),
         outliers=outliers,
         support=support,

@@ -21,7 +21,7 @@ from screwgrasp_client import (
     ServiceUnavailableError,
     TransportError,
 )
-from screwgrasp_client.types import PlanResult, Pose
+from screwgrasp_client.types import PlanResult, Pose, SupportPlane
 
 from screwmetric.geometry import load_cloud
 from screwmetric.geometry.pivot import pivot_task
@@ -217,8 +217,8 @@ CLOUD_ARGS = dict(cloud_filter="none", segment="auto", object_hint=np.array([0.5
 def cloud_dict(report: CloudReport) -> dict:
     """A client CloudReport as plain data (arrays as lists), for comparing across transports."""
     out = dataclasses.asdict(report)
-    if out["support_plane_normal"] is not None:
-        out["support_plane_normal"] = out["support_plane_normal"].tolist()
+    if out["support_plane"] is not None:
+        out["support_plane"]["normal"] = out["support_plane"]["normal"].tolist()
     return out
 
 
@@ -306,23 +306,22 @@ def test_plan_result_parses_the_cloud_report():
         "edge_fit",
         0.00093,
     )
-    np.testing.assert_array_equal(cloud.support_plane_normal, [0.0, 0.6, 0.8])
-    assert cloud.support_plane_normal.dtype == np.float64
-    assert (cloud.support_plane_offset, cloud.support_plane_points) == (-0.012, 1203)
+    assert cloud.support_plane is not None
+    np.testing.assert_array_equal(cloud.support_plane.normal, [0.0, 0.6, 0.8])
+    assert cloud.support_plane.normal.dtype == np.float64
+    assert (cloud.support_plane.offset, cloud.support_plane.points) == (-0.012, 1203)
 
     from tests.service.fakes import PLAIN_REPORT
 
     plain = CloudReport.from_json(fake_plan_body(PLAIN_REPORT)["cloud"])
-    assert plain.noise_m is None and plain.support_plane_normal is None
-    assert plain.support_plane_offset is None and plain.support_plane_points is None
+    assert plain.noise_m is None and plain.support_plane is None
 
 
 def test_client_cloud_report_covers_the_server_schema():
     from service.schemas import CloudReportOut, SupportPlaneOut
 
-    wire = set(CloudReportOut.model_json_schema()["properties"]) - {"support_plane"}
-    plane = {f"support_plane_{name}" for name in SupportPlaneOut.model_json_schema()["properties"]}
-    assert set(CloudReport.__dataclass_fields__) == wire | plane
+    assert list(CloudReport.__dataclass_fields__) == list(CloudReportOut.model_json_schema()["properties"])
+    assert list(SupportPlane.__dataclass_fields__) == list(SupportPlaneOut.model_json_schema()["properties"])
     assert "cloud" in PlanResponse.model_json_schema()["properties"]
 
 
@@ -395,6 +394,6 @@ def test_every_transport_reports_the_same_cloud_for_a_scene_crop(server):
     assert cloud.received == points.shape[0]
     assert cloud.received == cloud.kept + cloud.outliers + cloud.support + cloud.other
     assert (cloud.segment, cloud.cloud_filter) == ("auto", "robust")
-    assert cloud.support > 0 and cloud.support_plane_normal is not None
-    assert cloud.support_plane_normal @ np.array([0.0, 0.0, 1.0]) > np.cos(np.radians(10))
+    assert cloud.support > 0 and cloud.support_plane is not None
+    assert cloud.support_plane.normal @ np.array([0.0, 0.0, 1.0]) > np.cos(np.radians(10))
     assert cloud.kept > 0.8 * scene.points.shape[0]

@@ -12,7 +12,6 @@ from service.planner.types import ContactFaces, GraspPose, GridCell, GridCells, 
 
 #: A scene crop's report: outliers, a support plane and another cluster removed.
 SCENE_REPORT = CloudReport(
-    received=5200,
     kept=3905,
     outliers=17,
     support=1203,
@@ -27,7 +26,6 @@ SCENE_REPORT = CloudReport(
 
 #: A plain object cloud's report (no filter, no segmentation, min/max box: no noise, no plane).
 PLAIN_REPORT = CloudReport(
-    received=500,
     kept=500,
     outliers=0,
     support=0,

@@ -72,7 +72,7 @@ def test_segment_auto_keeps_the_hinted_object_and_counts_every_point():
     for hint, centre in ((scene.truth.center, scene.truth.center), (scene.neighbour_center, scene.neighbour_center)):
         result = condition_cloud(scene.points, UP, segment="auto", object_hint=hint)
         r = result.report
-        assert r.received == r.kept + r.outliers + r.support + r.other == len(scene.points)
+        assert r.kept + r.outliers + r.support + r.other == len(scene.points)
         assert r.clusters == 2 and r.support_plane is not None
         kept_centre = 0.5 * (result.points.min(axis=0) + result.points.max(axis=0))
         assert np.linalg.norm(kept_centre[:2] - centre[:2]) < 0.01
