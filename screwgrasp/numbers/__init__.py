@@ -5,5 +5,7 @@
 * :mod:`screwgrasp.numbers.entries` — the registry: every figure of README.md comes from one entry;
 * :mod:`screwgrasp.numbers.runner` — runs entries as subprocesses and merges them into numbers.json
   with the commit, the date and the machine;
-* :mod:`screwgrasp.numbers.readme` — rewrites the marked regions of README.md from numbers.json alone.
+* :mod:`screwgrasp.numbers.readme` — rewrites the marked regions of README.md (and, with
+  :mod:`screwgrasp.numbers.doc_tables`' renderers, of the docs) from numbers.json;
+* :mod:`screwgrasp.numbers.doc_tables` — the docs' generated tables and figures, per doc file.
 """

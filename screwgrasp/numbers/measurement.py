@@ -47,6 +47,19 @@ class CommandRun:
         return CommandRun(str(doc["command"]), float(doc["wall_s"]), doc["raw"])
 
 
+def runs_of(doc: Mapping[str, Any], name: str) -> list[CommandRun]:
+    """The runs of measurement ``name`` stored in the numbers document ``doc`` (docs/numbers.json).
+
+    Raises:
+        KeyError: numbers.json has no entry for it.
+    """
+    try:
+        entry = doc["measurements"][name]
+    except KeyError:
+        raise KeyError(f"docs/numbers.json has no {name!r}; run `screwgrasp numbers run --only {name}`") from None
+    return [CommandRun.from_dict(run) for run in entry["runs"]]
+
+
 def read_json(stdout: str, cwd: Path) -> Any:
     """The JSON document a ``--json`` command printed: its last line that opens a JSON object or array.
 

@@ -1,9 +1,11 @@
-"""Rewrite the marked regions of README.md from docs/numbers.json alone; the prose stays hand-written.
+"""Rewrite the marked regions of README.md and the docs from docs/numbers.json; the prose stays hand-written.
 
 A region is ``<!-- numbers:NAME -->…<!-- /numbers -->``, inline (a figure inside a sentence or
 a table cell) or a block (``measured``: the machine line and the "Measured" table). Only the text
 between the markers is rewritten. The table shows the commands numbers.json says were run, which
-a test holds to the registry's.
+a test holds to the registry's. This module holds README.md's own regions (:data:`REGIONS`) and
+the machinery (:func:`regions`, :func:`render`); the docs' regions are
+:mod:`screwgrasp.numbers.doc_tables`' (:data:`DOC_REGIONS`, re-exported here).
 """
 
 from __future__ import annotations
@@ -13,25 +15,14 @@ import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from screwgrasp.numbers.entries import PAPER_ROBOT, REGISTRY, by_name, percent
-from screwgrasp.numbers.measurement import CommandRun
+from screwgrasp.numbers.doc_tables import DOC_BLOCKS
+from screwgrasp.numbers.doc_tables import DOC_REGIONS as DOC_REGIONS
+from screwgrasp.numbers.entries import REGISTRY, by_name
+from screwgrasp.numbers.measurement import runs_of
 
 #: One marked region: its name and the text between the markers.
 REGION = re.compile(r"<!-- numbers:(?P<name>[a-z0-9-]+) -->(?P<body>.*?)<!-- /numbers -->", re.DOTALL)
 OPEN, CLOSE = "<!-- numbers:", "<!-- /numbers -->"
-
-
-def runs_of(doc: Mapping[str, Any], name: str) -> list[CommandRun]:
-    """The stored runs of measurement ``name``.
-
-    Raises:
-        KeyError: numbers.json has no entry for it.
-    """
-    try:
-        entry = doc["measurements"][name]
-    except KeyError:
-        raise KeyError(f"docs/numbers.json has no {name!r}; run `screwgrasp numbers run --only {name}`") from None
-    return [CommandRun.from_dict(run) for run in entry["runs"]]
 
 
 def result(doc: Mapping[str, Any], name: str) -> str:
@@ -110,146 +101,8 @@ REGIONS: dict[str, Callable[[Mapping[str, Any]], str]] = {
     "metric-example": metric_example,
     "total-time": total_time,
 }
-
-
-def _task_table(doc: Mapping[str, Any]) -> str:
-    """docs/harness.md's task-success table: ours and the baseline per task and seed, both seeds."""
-    runs = runs_of(doc, "tasks")
-    by_seed = [run.raw["summary"]["by_task"] for run in runs]
-    asks = {"pivot": "≥ 90 %", "pour": "≥ 95 %", "screw": "≥ 80 %"}
-    turn = {"pivot": "30°", "pour": "90°", "screw": "90°"}
-    lines = [
-        "| task | ours, seed 0 | baseline, seed 0 | ours, seed 1 | baseline, seed 1 | both seeds, ours vs baseline "
-        "| issue #10 asks | paper (real Panda) |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
-    ]
-    for task, paper in PAPER_ROBOT.items():
-        cells = []
-        for t in by_seed:
-            cells += [
-                f"**{t[task]['ours_success']}/{t[task]['executed']}**",
-                f"{t[task]['baseline_success']}/{t[task]['executed']}",
-            ]
-        ours = sum(t[task]["ours_success"] for t in by_seed)
-        base = sum(t[task]["baseline_success"] for t in by_seed)
-        runs_n = sum(t[task]["executed"] for t in by_seed)
-        both = f"**{ours}/{runs_n}** vs {base}/{runs_n}"
-        lines.append(
-            f"| {task} ({turn.get(task, '')}) | {' | '.join(cells)} | {both} | {asks.get(task, '')} | {paper} |"
-        )
-    errors = sum(t[task]["plan_errors"] for t in by_seed for task in t)
-    trials = sum(t[task]["trials"] for t in by_seed for task in t)
-    lines += ["", f"Plan errors: {errors} of {trials} trials (`make numbers`, docs/numbers.json)."]
-    return "\n".join(lines)
-
-
-def _study_table(doc: Mapping[str, Any]) -> str:
-    """docs/harness.md's FGE table of the 400-trial protocol: the network and both baselines, one run."""
-    overall = runs_of(doc, "study-400")[0].raw["report"]["overall"]
-    names = {
-        "network": "**screwgrasp (network `v2`)**",
-        "random": "random ranking (mean of 1,000 draws per trial)",
-        "centre": "pose nearest the box centre",
-    }
-    lines = [
-        "| ranking (same run) | FGE median | FGE ≥ 0.9 | FGE@1 median | FGE@1 ≥ 0.9 |",
-        "| --- | ---: | ---: | ---: | ---: |",
-    ]
-    for key, label in names.items():
-        score = overall["scores"][key]
-        lines.append(
-            f"| {label} | {score['fge']['median']:.3f} | {percent(score['fge']['fraction_ge_0_9'])} | "
-            f"{score['fge_at_1']['median']:.3f} | {percent(score['fge_at_1']['fraction_ge_0_9'])} |"
-        )
-    return "\n".join(lines)
-
-
-def _plan_cells(raw: Mapping[str, Any], bold: bool = False) -> str:
-    """A row of docs/planner.md's latency table from ``bench plan --json``, between its outer pipes."""
-    stages = raw["stages_ms"]
-    order = ("validate", "condition", "box", "faces", "score", "region", "poses")
-    cells = " | ".join(f"{stages[name]:.2f}" for name in order)
-    mark = "**" if bold else ""
-    return f"{raw['points']:,} | {mark}{raw['p50_ms']:.1f}{mark} | {mark}{raw['p99_ms']:.1f}{mark} | {cells}"
-
-
-def _plan_row(doc: Mapping[str, Any]) -> str:
-    """docs/planner.md's 20,000-point row (the markers sit inside the row's first and last cells)."""
-    return _plan_cells(runs_of(doc, "plan")[0].raw, bold=True)
-
-
-def _plan_size(index: int) -> Callable[[Mapping[str, Any]], str]:
-    """docs/planner.md's 2,000-point (0) or 200,000-point (1) row."""
-    return lambda doc: _plan_cells(runs_of(doc, "plan-sizes")[index].raw)
-
-
-def _signed(values: list[float], digits: int) -> str:
-    return ", ".join(f"{v:+.{digits}f}".replace("-", "−") for v in values)
-
-
-def _cloud_extents(doc: Mapping[str, Any]) -> str:
-    """docs/geometry.md's table of the robust box against the truth (``bench cloud``), mm."""
-    raw = runs_of(doc, "cloud")[0].raw
-    lines = [
-        "| cloud | robust: mean error | robust: largest \\|error\\| | min/max: mean error | plans (of 5) |",
-        "| --- | --- | --- | --- | ---: |",
-    ]
-    for row in raw["extents"]:
-        case = re.sub(r"(\d{4,})", lambda m: f"{int(m.group(1)):,}", row["case"]).replace("%", " %")
-        largest = ", ".join(f"{v:.2f}" for v in row["robust_max_abs_mm"])
-        lines.append(
-            f"| {case} | {_signed(row['robust_mean_mm'], 2)} | {largest} | {_signed(row['raw_mean_mm'], 1)} "
-            f"| {row['planned']} |"
-        )
-    return "\n".join(lines)
-
-
-def _cloud_real(doc: Mapping[str, Any]) -> str:
-    """docs/geometry.md's table of the real clouds: raw fit, robust fit and the true box, mm."""
-    names = {"cheezit_cracker_box": "CheezIt cracker box", "domino_sugar_box": "Domino sugar box"}
-    lines = [
-        "| cloud | raw (min/max) | robust | true (YCB) | robust nearer? |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    for row in runs_of(doc, "cloud")[0].raw["real"]:
-
-        def box(values: list[float]) -> str:
-            return " × ".join(f"{v:.1f}" for v in values)
-
-        nearer = ", ".join("yes" if c else "**no**" for c in row["closer"])
-        true = " × ".join(f"{v:.0f}" for v in row["true_mm"])
-        label = f"{names.get(row['cloud'], row['cloud'])} ({row['points']:,} points)"
-        lines.append(f"| {label} | {box(row['raw_mm'])} | {box(row['robust_mm'])} | {true} | {nearer} |")
-    return "\n".join(lines)
-
-
-def _real_fge(doc: Mapping[str, Any]) -> str:
-    """docs/fge.md's table of FGE on the real clouds, with both baselines of the same run."""
-    names = {"cheezit_cracker_box": ("CheezIt", "0.99"), "domino_sugar_box": ("Domino sugar", "0.784")}
-    lines = [
-        "| cloud | edge | occupied cells | FGE | FGE@1 | random FGE | random FGE@1 | centre FGE | centre FGE@1 "
-        "| paper's mean FGE |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    for row in runs_of(doc, "real-fge")[0].raw:
-        name, paper = names.get(row["cloud"], (row["cloud"], "—"))
-        rnd, ctr = row["baselines"]["random"], row["baselines"]["centre"]
-        lines.append(
-            f"| {name} | {row['edge'].replace('-', '−')} | {row['occupied_cells']} | **{row['fge']:.3f}** "
-            f"| **{row['fge_at_1']:.3f}** | {rnd['fge']:.3f} | {rnd['fge_at_1']:.3f} | {ctr['fge']:.3f} "
-            f"| {ctr['fge_at_1']:.3f} | {paper} |"
-        )
-    return "\n".join(lines)
-
-
-#: The regions of the docs that ``render`` rewrites too, by file (relative to the repository).
-DOC_REGIONS: dict[str, dict[str, Callable[[Mapping[str, Any]], str]]] = {
-    "docs/harness.md": {"tasks-table": _task_table, "study-400-table": _study_table},
-    "docs/planner.md": {"plan-2k": _plan_size(0), "plan-20k": _plan_row, "plan-200k": _plan_size(1)},
-    "docs/geometry.md": {"cloud-extents": _cloud_extents, "cloud-real": _cloud_real},
-    "docs/fge.md": {"real-fge-table": _real_fge},
-}
-BLOCKS = frozenset({"measured", "tasks-table", "study-400-table", "cloud-extents", "cloud-real", "real-fge-table"})
+#: The regions that are blocks (a paragraph of their own): README's table and the docs' tables.
+BLOCKS = frozenset({"measured"}) | DOC_BLOCKS
 
 
 def regions(text: str) -> dict[str, str]:
