@@ -6,7 +6,7 @@ robot base frame for clouds from the harness and from ``shared/data/real_clouds`
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,14 +42,16 @@ def validate_points(points: ArrayLike, *, min_points: int = 1, field: str = "poi
         field: Request field name used in error messages.
 
     Returns:
-        The points as a float64 array, shape (N, 3) (no copy when already float64).
+        The points as a float64 array, shape (N, 3), stored column by column (Fortran order; no
+        copy when already so): the planner's per-axis work (``x - c``, ``x[:, 0]``, ``R @ x.T``)
+        then runs over N contiguous values instead of N rows of 3 (:func:`take_rows` keeps it).
 
     Raises:
         InvalidPointsError: not an (N, 3) numeric array, or a NaN/Inf coordinate.
         TooFewPointsError: fewer than ``min_points`` points (an empty cloud included).
     """
     try:
-        pts = np.asarray(points, dtype=np.float64)
+        pts = np.asarray(points, dtype=np.float64, order="F")
     except (TypeError, ValueError) as exc:
         raise InvalidPointsError(f"{field} must be an array of numbers with shape (N, 3)", field=field) from exc
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -65,6 +67,23 @@ def validate_points(points: ArrayLike, *, min_points: int = 1, field: str = "poi
             field=field,
         )
     return pts
+
+
+def take_rows(points: Points, rows: NDArray[np.integer[Any]] | NDArray[np.bool_]) -> Points:
+    """``points[rows]``, stored column by column like :func:`validate_points`'s output.
+
+    Args:
+        points: Shape (N, 3).
+        rows: Row indices, or a mask of shape (N,).
+
+    Returns:
+        Shape (M, 3), Fortran order (a gather along each of the three contiguous columns;
+        ``np.take`` and ``np.compress`` do it several times faster than ``[]`` indexing).
+    """
+    columns = np.asarray(points, dtype=np.float64).T
+    if rows.dtype == np.bool_:
+        return np.asarray(np.compress(rows, columns, axis=1).T)
+    return np.asarray(np.take(columns, rows, axis=1).T)
 
 
 #: At most this many points (a fixed stride through the cloud) enter the principal axes.

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from screwmetric.errors import InvalidInputError, NoObjectFoundError
+from screwmetric.geometry.cloud import take_rows
 from screwmetric.geometry.outliers import density_outliers, detached_pieces, neighbourhood_density, off_footprint
 from screwmetric.geometry.segmentation import SUPPORT_BAND, SupportPlane, cluster_labels, find_support_plane
 
@@ -146,7 +147,7 @@ def condition_cloud(
             above = points @ plane.normal - plane.offset >= SUPPORT_BAND
             support = int(received - np.count_nonzero(above))
             rows = rows[above]
-        labels = cluster_labels(points[rows])
+        labels = cluster_labels(take_rows(points, rows))
         sizes = np.bincount(labels[labels >= 0]) if np.any(labels >= 0) else np.zeros(0, dtype=np.int64)
         big = np.flatnonzero(sizes >= min_points)
         clusters = int(big.shape[0])
@@ -159,19 +160,19 @@ def condition_cloud(
             )
         if object_hint is not None:
             hint = np.asarray(object_hint, dtype=np.float64)
-            dist = np.linalg.norm(points[rows] - hint, axis=1)
+            dist = np.linalg.norm(take_rows(points, rows) - hint, axis=1)
             nearest = np.array([dist[labels == c].min() for c in big])
             chosen = int(big[int(np.argmin(nearest))])
         else:
             chosen = int(big[int(np.argmax(sizes[big]))])
         in_cluster = labels == chosen
-        scene = points[rows[~in_cluster & (labels >= 0)]]
+        scene = take_rows(points, rows[~in_cluster & (labels >= 0)])
         other = int(rows.shape[0] - np.count_nonzero(in_cluster))
         rows = rows[in_cluster]
     outliers = 0
     spacing = None
     if cloud_filter == "robust":
-        candidates = points if rows.shape[0] == received else points[rows]  # nothing removed yet: no copy
+        candidates = points if rows.shape[0] == received else take_rows(points, rows)  # nothing removed yet: no copy
         density = neighbourhood_density(candidates)
         out = density_outliers(density)
         out |= detached_pieces(density, ~out)
@@ -190,5 +191,5 @@ def condition_cloud(
         estimator="min_max",
         support_plane=plane,
     )
-    kept = points if rows.shape[0] == received else points[rows]  # nothing removed: no copy
+    kept = points if rows.shape[0] == received else take_rows(points, rows)  # nothing removed: no copy
     return Conditioned(kept, rows, scene, report, spacing)

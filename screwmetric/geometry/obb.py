@@ -202,7 +202,8 @@ def _ranges(
         k = min(proj.shape[0] - 1, max(2, int(BOTTOM_TRIM * proj.shape[0])))
         lo[bottom_axis] = float(np.partition(proj[:, bottom_axis], k)[k])
     thin = hi - lo < 1e-4  # a face pair closer than the fit resolves: keep the points' range
-    lo[thin], hi[thin] = proj.min(axis=0)[thin], proj.max(axis=0)[thin]
+    if thin.any():
+        lo[thin], hi[thin] = proj.min(axis=0)[thin], proj.max(axis=0)[thin]
     return lo, hi, noise
 
 
@@ -214,7 +215,7 @@ def _box_from_axes(
     bottom_axis: int | None = None,
 ) -> BoxFit:
     """The box with the given axes: centre and extents from the faces along each axis."""
-    lo, hi, noise = _ranges(points @ rotation, estimator, spacing, bottom_axis)
+    lo, hi, noise = _ranges((rotation.T @ points.T).T, estimator, spacing, bottom_axis)  # (N, 3), by column
     return BoxFit(OrientedBox(rotation @ (0.5 * (lo + hi)), rotation, hi - lo), estimator, noise)
 
 
@@ -276,7 +277,7 @@ def _robust_gravity_axes(points: NDArray[np.float64], up: ArrayLike) -> NDArray[
     """Gravity-aligned axes whose footprint yaw strays cannot turn (columns x, y = up x x, up)."""
     z = _unit_up(up)
     u, v = orthonormal_complement(z)
-    sides = robust_footprint_axes(np.stack([points @ u, points @ v], axis=1))
+    sides = robust_footprint_axes(np.stack([points @ u, points @ v]).T)  # (N, 2), by column
     ax0 = sides[0, 0] * u + sides[0, 1] * v
     return np.stack([ax0, np.cross(z, ax0), z], axis=1)
 

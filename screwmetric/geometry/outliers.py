@@ -241,7 +241,7 @@ def off_footprint(
         u = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
         u /= np.linalg.norm(u)
         v = np.cross(up, u)
-        plane = np.stack([points @ u, points @ v], axis=1)
+        plane = np.stack([points @ u, points @ v]).T  # (N, 2), by column
         cells = np.floor((plane - plane.min(axis=0)) / FOOTPRINT_CELL).astype(np.int64) + 1
         shape = (int(cells[:, 0].max()) + 2, int(cells[:, 1].max()) + 2)
         column = cells[:, 0] * shape[1] + cells[:, 1]

@@ -114,11 +114,18 @@ def transform_points(transform: ArrayLike, points: ArrayLike) -> NDArray[np.floa
         points: Shape (N, 3) in frame B.
 
     Returns:
-        Shape (N, 3) in frame A.
+        Shape (N, 3) in frame A, stored column by column (Fortran order; ``.T`` of a C-ordered
+        (3, N) array). numpy runs an (N, 3) array's elementwise work over its memory order, so
+        ``x - c`` or ``x[:, 0]`` then runs over N contiguous values instead of N rows of 3,
+        several times faster (``R @ X.T`` likewise).
     """
     t = _as_matrix(transform, "transform")
     pts = np.asarray(points, dtype=np.float64)
-    return np.asarray(pts @ t[:3, :3].T + t[:3, 3], dtype=np.float64)
+    if pts.ndim != 2:
+        return np.asarray(pts @ t[:3, :3].T + t[:3, 3], dtype=np.float64)
+    out = t[:3, :3] @ pts.T
+    out += t[:3, 3:4]
+    return out.T
 
 
 def rotation_from_quaternion(quaternion_xyzw: ArrayLike) -> Matrix:

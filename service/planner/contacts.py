@@ -210,21 +210,34 @@ class SurfaceEnvelope:
     def reach(self, x_lo: Array, x_hi: Array, z_lo: Array, z_hi: Array, y_centre: Array) -> Array:
         """Largest ``|y - y_centre|`` of the points over each rectangle (``-inf`` where none).
 
-        The rectangles ``[x_lo, x_hi] x [z_lo, z_hi]`` must share one size (a finger's footprint
-        for one approach); arrays of shape (M,), metres.
+        The rectangles ``[x_lo, x_hi] x [z_lo, z_hi]`` are arrays of one shape (for example
+        (M, approaches)), metres; each column shares one size (a finger's footprint for one
+        approach), so a column is one sliding maximum of the bins. ``y_centre`` broadcasts
+        against them.
         """
         from scipy.ndimage import maximum_filter
 
-        nx = max(1, int(np.ceil(float(np.max(x_hi - x_lo)) / ENVELOPE_PITCH)) + 1)
-        nz = max(1, int(np.ceil(float(np.max(z_hi - z_lo)) / ENVELOPE_PITCH)) + 1)
+        shape = np.shape(x_lo)
+        x_lo, x_hi, z_lo, z_hi = (
+            np.asarray(a, dtype=np.float64).reshape(shape[0], -1) for a in (x_lo, x_hi, z_lo, z_hi)
+        )
+        out = np.empty(x_lo.shape)
         cx = np.clip(((0.5 * (x_lo + x_hi) - self.lower[0]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[0] - 1)
         cz = np.clip(((0.5 * (z_lo + z_hi) - self.lower[1]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[1] - 1)
-        key = (nx, nz)
-        if key not in self._filtered:  # both sides in one filter call: (2, x, z), nothing across sides
-            both = maximum_filter(np.stack([self.plus, self.minus]), size=(1, nx, nz), mode="constant", cval=-np.inf)
-            self._filtered[key] = (both[0], both[1])
-        plus, minus = self._filtered[key]
-        return np.asarray(np.maximum(plus[cx, cz] - y_centre, minus[cx, cz] + y_centre), dtype=np.float64)
+        y = np.broadcast_to(np.asarray(y_centre, dtype=np.float64).reshape(x_lo.shape[0], -1), x_lo.shape)
+        for col in range(x_lo.shape[1]):
+            nx = max(1, int(np.ceil(float(np.max(x_hi[:, col] - x_lo[:, col])) / ENVELOPE_PITCH)) + 1)
+            nz = max(1, int(np.ceil(float(np.max(z_hi[:, col] - z_lo[:, col])) / ENVELOPE_PITCH)) + 1)
+            key = (nx, nz)
+            if key not in self._filtered:  # both sides in one filter call: (2, x, z), nothing across sides
+                both = maximum_filter(
+                    np.stack([self.plus, self.minus]), size=(1, nx, nz), mode="constant", cval=-np.inf
+                )
+                self._filtered[key] = (both[0], both[1])
+            plus, minus = self._filtered[key]
+            i, j = cx[:, col], cz[:, col]
+            out[:, col] = np.maximum(plus[i, j] - y[:, col], minus[i, j] + y[:, col])
+        return out.reshape(shape)
 
 
 def _crest_lean(outward: Array, centres: Array) -> Array:

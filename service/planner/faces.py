@@ -167,7 +167,7 @@ def _project(grid: FaceGrid, to_object: Array, points: Array) -> tuple[Array, ND
     cj = np.clip(np.floor((local[:, 2] - zs[0]) / (zs[1] - zs[0])).astype(np.int64), 0, zs.shape[0] - 2)
     occupied = np.zeros((xs.shape[0] - 1, zs.shape[0] - 1), dtype=bool)
     occupied[ci, cj] = True
-    return local, np.stack([ci, cj], axis=1), occupied
+    return local, np.stack([ci, cj]).T, occupied  # point cells (N, 2), by column
 
 
 @dataclass(frozen=True)

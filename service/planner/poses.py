@@ -122,23 +122,27 @@ def _hand_bounds(gripper: Gripper) -> dict[str, Array]:
     return bounds
 
 
-def _footprint(gripper: Gripper, face: str, centre: Array) -> tuple[Array, Array, Array, Array]:
-    """The fingers' footprint on the face plane for an approach: ``(x_lo, x_hi, z_lo, z_hi)`` in {O}.
+def _footprints(gripper: Gripper, centre: Array) -> tuple[Array, Array, Array, Array]:
+    """The fingers' footprint on the face plane per approach: ``(x_lo, x_hi, z_lo, z_hi)`` in {O}.
 
     Each finger spans ``finger_width`` across the approach and, along it, from ``finger_tip``
-    past the TCP back to ``finger_depth`` behind it (the palm's face); shapes (n,).
+    past the TCP back to ``finger_depth`` behind it (the palm's face). Columns follow
+    :data:`APPROACHES`: ``+z`` moves down (the fingers reach from the TCP up towards the palm),
+    ``+x`` along -x, ``-x`` along +x; shapes (n, 3).
     """
     w, tip, depth = 0.5 * gripper.finger_width, gripper.finger_tip, gripper.finger_depth
-    cx, cz = centre[:, 0], centre[:, 2]
-    if face == "+z":  # moving down: the fingers reach from the TCP up towards the palm
-        return cx - w, cx + w, cz - tip, cz + depth
-    if face == "+x":  # moving along -x
-        return cx - tip, cx + depth, cz - w, cz + w
-    return cx - depth, cx + tip, cz - w, cz + w
+    offsets = {"+z": (-w, w, -tip, depth), "+x": (-tip, depth, -w, w), "-x": (-depth, tip, -w, w)}
+    table = np.array([offsets[face] for face in APPROACHES])  # (3 approaches, 4)
+    cx, cz = centre[:, 0:1], centre[:, 2:3]
+    return cx + table[:, 0], cx + table[:, 1], cz + table[:, 2], cz + table[:, 3]
 
 
 #: Per hand box (palm, left, right), the sign of its y shift by half the opening, shape (3,).
 _FINGER_SHIFT = np.array([0.0, 1.0, -1.0])
+#: Per approach (columns of :data:`APPROACHES`), the axis of {O} the fingers reach along and the
+#: sign of the centre's coordinate in ``half - sign * c``: how deep the TCP sits past that face.
+_DEPTH_AXIS = np.array([2, 0, 0])
+_DEPTH_SIGN = np.array([1.0, 1.0, -1.0])
 
 
 def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise: float | None) -> list[GraspPose]:
@@ -163,7 +167,7 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
     n_c, n_a = score.shape[0], len(faces)
     ok = np.zeros((n_c, n_a), dtype=bool)
     openings = np.zeros((n_c, n_a))
-    bounds = _hand_bounds(gripper)
+    bounds = np.stack([_hand_bounds(gripper)[face] for face in faces])  # (approach, box, lo/hi, 3)
     for k, fp in enumerate(face_plans):
         rows = np.flatnonzero(k_of == k)
         if rows.size == 0:
@@ -172,31 +176,28 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
         c = centre[rows]
         grid = fp.occupancy(opts.collision_voxel)
         scene = fp.scene_occupancy(opts.collision_voxel)
-        envelope = fp.envelope()
         # Clearance past the measured surface: the hand's own, or two noise sigmas where the
         # measurement is that uncertain; and past every point but those within three sigmas of
         # the contact (a noisy face is a layer: its outermost points are noise, not matter).
         beyond = max(gripper.clearance, 2.0 * sigma)
         half_width = 0.5 * cand.width[rows]
-        for a, face in enumerate(faces):
-            x_lo, x_hi, z_lo, z_hi = _footprint(gripper, face, c)
-            outermost = envelope.reach(x_lo, x_hi, z_lo, z_hi, c[:, 1])
-            wanted = 2.0 * np.maximum(half_width + beyond, outermost - 3.0 * sigma + opts.collision_margin)
-            opening = np.minimum(gripper.max_opening, wanted)
-            openings[rows, a] = opening
-            shift = np.zeros((rows.size, 3, 1, 3))
-            shift[:, :, 0, 1] = 0.5 * opening[:, None] * _FINGER_SHIFT[None, :]
-            reach = {"+z": half[2] - c[:, 2], "+x": half[0] - c[:, 0], "-x": half[0] + c[:, 0]}[face]
-            boxes = bounds[face][None] + c[:, None, None, :] + shift  # (n, 3 boxes, lo/hi, 3)
-            above = boxes[:, :, 0, 2].min(axis=1) >= -half[2] + opts.support_clearance
-            lo = boxes[:, :, 0].reshape(-1, 3) - opts.collision_margin
-            hi = boxes[:, :, 1].reshape(-1, 3) + opts.collision_margin
-            hits = grid.count_in_boxes(lo, hi)
-            if scene is not None:
-                hits = hits + scene.count_in_boxes(lo, hi)
-            free = hits.reshape(-1, 3).sum(axis=1) == 0
-            fits = wanted <= gripper.max_opening + 1e-12
-            ok[rows, a] = (reach <= gripper.finger_depth) & above & free & fits
+        outermost = fp.envelope().reach(*_footprints(gripper, c), c[:, 1:2])  # (n, approach)
+        wanted = 2.0 * np.maximum(half_width[:, None] + beyond, outermost - 3.0 * sigma + opts.collision_margin)
+        opening = np.minimum(gripper.max_opening, wanted)
+        openings[rows] = opening
+        # The hand's boxes per centre and approach, the fingers opened: (n, approach, box, lo/hi, 3)
+        boxes = np.broadcast_to(bounds + c[:, None, None, None, :], (rows.size, n_a, 3, 2, 3)).copy()
+        boxes[..., 1] += (0.5 * opening)[:, :, None, None] * _FINGER_SHIFT[None, None, :, None]
+        depth = half[_DEPTH_AXIS] - _DEPTH_SIGN * c[:, _DEPTH_AXIS]  # (n, approach)
+        above = boxes[:, :, :, 0, 2].min(axis=2) >= -half[2] + opts.support_clearance
+        lo = boxes[:, :, :, 0].reshape(-1, 3) - opts.collision_margin
+        hi = boxes[:, :, :, 1].reshape(-1, 3) + opts.collision_margin
+        hits = grid.count_in_boxes(lo, hi)
+        if scene is not None:
+            hits = hits + scene.count_in_boxes(lo, hi)
+        free = hits.reshape(rows.size, n_a, 3).sum(axis=2) == 0
+        fits = wanted <= gripper.max_opening + 1e-12
+        ok[rows] = (depth <= gripper.finger_depth) & above & free & fits
     # Rank: cell score, then approach from above, then nearness to the best cell.
     order = sorted(
         ((i, a) for i in range(n_c) for a in range(n_a) if ok[i, a]),
