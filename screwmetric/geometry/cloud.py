@@ -82,7 +82,7 @@ def take_rows(points: Points, rows: NDArray[np.integer[Any]] | NDArray[np.bool_]
     """
     columns = np.asarray(points, dtype=np.float64).T
     if rows.dtype == np.bool_:
-        return np.asarray(np.compress(rows, columns, axis=1).T)
+        return np.asarray(np.compress(rows.astype(bool, copy=False), columns, axis=1).T)
     return np.asarray(np.take(columns, rows, axis=1).T)
 
 
