@@ -79,3 +79,19 @@ def test_bad_files_raise_cloud_format_error(tmp_path):
     np.save(pickled, np.array([{"a": 1}], dtype=object), allow_pickle=True)
     with pytest.raises(CloudFormatError):
         load_cloud(pickled)
+
+
+def test_clouds_are_stored_by_column_and_take_rows_is_indexing(rng):
+    """The planner's clouds are Fortran-ordered (docs/planner.md: per-axis work on contiguous columns)."""
+    from screwmetric.geometry.cloud import take_rows
+
+    raw = rng.normal(size=(500, 3)).astype(np.float32)  # C order, as a binary request arrives
+    pts = validate_points(raw)
+    assert pts.flags.f_contiguous and pts.dtype == np.float64
+    np.testing.assert_array_equal(pts, raw.astype(np.float64))
+    rows = rng.choice(500, size=120, replace=False)
+    mask = np.zeros(500, dtype=bool)
+    mask[rows] = True
+    for picked, reference in ((take_rows(pts, rows), raw[rows]), (take_rows(pts, mask), raw[mask])):
+        assert picked.flags.f_contiguous
+        np.testing.assert_array_equal(picked, reference.astype(np.float64))

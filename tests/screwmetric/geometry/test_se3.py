@@ -82,3 +82,17 @@ def test_invalid_transforms_raise(matrix):
 def test_invalid_quaternions_raise(q):
     with pytest.raises(InvalidTransformError):
         rotation_from_quaternion(q)
+
+
+def test_transform_points_is_the_matrix_product_and_keeps_columns(rng):
+    """``T p`` row by row (the homogeneous product as the oracle), answered in Fortran order."""
+    from screwmetric.geometry.se3 import make_transform, transform_points
+
+    rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    t = make_transform(rot * np.sign(np.linalg.det(rot)), rng.normal(size=3))
+    pts = rng.normal(size=(200, 3))
+    out = transform_points(t, pts)
+    homogeneous = (t @ np.hstack([pts, np.ones((200, 1))]).T).T[:, :3]
+    np.testing.assert_allclose(out, homogeneous, atol=1e-12)
+    assert out.flags.f_contiguous
+    np.testing.assert_allclose(transform_points(t, pts[0]), homogeneous[0], atol=1e-12)  # one point
