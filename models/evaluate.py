@@ -30,7 +30,7 @@ def evaluate_models(
     """Generate ``cuboids`` fresh cuboids of ``family``, label them, and score every model on them.
 
     Args:
-        family: ``v1`` or ``v2``.
+        family: ``v1``, ``v2`` or ``v3``.
         cuboids: Number of fresh cuboids.
         seed: Their seed (use one the models were not trained on; training used 0).
         draws: Friction draws (the family's default when ``None``).

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from safetensors import safe_open
 from safetensors.torch import load_file
 
+from models.envelope import TrainingEnvelope
 from models.network import MetricNet, NetworkConfig, fuse_for_inference
 from models.train import CARD_FILE, WEIGHTS_FILE, file_sha256
 from screwmetric.errors import ScrewGraspError
@@ -79,6 +80,18 @@ def load_card(name: str, weights_dir: Path = WEIGHTS_DIR) -> dict[str, Any]:
         )
     card: dict[str, Any] = json.loads(path.read_text())
     return card
+
+
+def model_envelope(card: dict[str, Any]) -> TrainingEnvelope:
+    """The training envelope a model card states (``card["envelope"]``, docs/network.md).
+
+    Raises:
+        ModelError: the card has no envelope.
+    """
+    data = card.get("envelope")
+    if not isinstance(data, dict):
+        raise ModelError(f"model {card.get('name')!r}: its card states no training envelope", field="model")
+    return TrainingEnvelope.from_dict(data)
 
 
 def load_model(name: str = DEFAULT_MODEL, weights_dir: Path = WEIGHTS_DIR) -> LoadedModel:

@@ -22,7 +22,9 @@ import torch
 from numpy.typing import NDArray
 from safetensors.torch import save_file
 
+from models.data.chunks import family_screw_families, family_spec
 from models.data.generate import load_dataset
+from models.envelope import TrainingEnvelope
 from models.features import FEATURE_NAMES
 from models.metrics import group_metrics
 from models.network import MetricNet, NetworkConfig
@@ -99,6 +101,23 @@ def predict(model: torch.nn.Module, features: NDArray[np.float32], batch: int = 
 def file_sha256(path: Path) -> str:
     """Hex sha256 of a file."""
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def training_envelope(families: Sequence[str]) -> TrainingEnvelope:
+    """The envelope of a network trained on data ``families``: their box ranges and screw families.
+
+    The union of each family's ``(extents_low, extents_high)`` (:data:`models.data.chunks.FAMILY_SPECS`)
+    and of their screw families (``pivot`` for v1, the eight v2 screws for v2 and v3); the card's
+    ``envelope`` is its :meth:`~models.envelope.TrainingEnvelope.to_dict`.
+
+    Raises:
+        InvalidInputError: no family, or an unknown one.
+    """
+    if not families:
+        raise InvalidInputError("a training envelope needs at least one data family", field="families")
+    specs = [family_spec(f) for f in families]
+    screws = [s for f in families for s in family_screw_families(f)]
+    return TrainingEnvelope.from_box_ranges([(spec.extents_low, spec.extents_high) for spec in specs], screws)
 
 
 def _plot_curve(path: Path, curve: list[dict[str, float]], title: str) -> None:
@@ -234,6 +253,7 @@ def train(
         "held_out_groups": overall.groups,
         "held_out_by_family": per_family,
         "held_out_by_screw_family": per_screw,
+        "envelope": training_envelope(families).to_dict(),
         "curve": curve,
         "wall_s": time.perf_counter() - start_time,
         "torch": torch.__version__,

@@ -16,8 +16,9 @@ from models.registry import (
     available_models,
     load_card,
     load_model,
+    model_envelope,
 )
-from models.train import file_sha256
+from models.train import file_sha256, training_envelope
 from screwmetric.geometry.screw import screw_from_axis_point
 from screwmetric.socp import MetricParams
 from screwmetric.socp.fast import solve_batch
@@ -34,6 +35,21 @@ def test_both_families_are_shipped_with_cards():
         assert card["sha256"] == file_sha256(WEIGHTS_DIR / name / "model.safetensors")
     assert load_card("v1")["families"] == ["v1"]
     assert load_card("v2")["families"] == ["v1", "v2"]
+
+
+@pytest.mark.parametrize("name", ["v1", "v2"])
+def test_cards_state_the_envelope_of_their_families(name):
+    card = load_card(name)
+    assert card["envelope"] == training_envelope(card["families"]).to_dict()
+    env = model_envelope(card)
+    assert env == training_envelope(card["families"])
+    assert env.box_violations([0.1, 0.06, 0.2]) == []  # the pivot test's box is inside both
+    assert env.box_violations([0.07, 0.0127, 0.045])  # the domino box of issue #12 is outside
+
+
+def test_a_card_without_an_envelope_is_refused():
+    with pytest.raises(ModelError, match="envelope"):
+        model_envelope({"name": "old"})
 
 
 @pytest.mark.parametrize("name", ["v1", "v2"])
