@@ -104,6 +104,7 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
         scorer=params.scorer,
         heuristic=params.heuristic,
         certify=params.certify,
+        rerank=params.rerank,
         include_grid=params.include_grid,
         env_contacts=tuple(
             EnvContact((e.point[0], e.point[1], e.point[2]), (e.normal[0], e.normal[1], e.normal[2]))
@@ -187,6 +188,7 @@ def plan_result_to_body(result: PlanResult, frame_id: str, bbox_method: str = "g
                 "approach_face": p.approach_face,
                 "faces": p.faces,
                 "certificate": None if p.certificate is None else _metric_body(p.certificate),
+                "eta": p.eta,
             }
         )
     return {
@@ -215,6 +217,7 @@ def plan_result_to_body(result: PlanResult, frame_id: str, bbox_method: str = "g
         "poses": poses,
         "gripper": result.gripper.to_dict(),
         "scorer": result.scorer,
+        "scorer_reason": result.scorer_reason,
         "model": result.model,
         "timing_ms": result.timing_ms,
     }

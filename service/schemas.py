@@ -146,6 +146,13 @@ class PlanParams(WireModel):
     scorer: Literal["network", "socp"] = "network"
     heuristic: Literal["cells", "random"] = "cells"
     certify: bool = False
+    rerank: int = Field(
+        0,
+        ge=0,
+        le=200,
+        description="Solve the exact SOCP at the network's best rerank occupied cells and try their poses first, "
+        "in the order of their eta (0: the network's order alone).",
+    )
     include_grid: bool = False
     env_contacts: list[EnvContactIn] = Field(default_factory=list, description="Environment contacts, request frame.")
     gripper: GripperIn = Field(default_factory=GripperIn)
@@ -236,6 +243,9 @@ class PoseOut(WireModel):
     approach_face: str
     faces: int
     certificate: MetricResponse | None = None
+    eta: float | None = Field(
+        None, description="Exact SOCP eta of the pose's cell contacts, N m, where the re-rank solved it."
+    )
 
 
 class SupportPlaneOut(WireModel):
@@ -276,6 +286,11 @@ class PlanResponse(WireModel):
     poses: list[PoseOut]
     gripper: dict[str, float | str]
     scorer: str
+    scorer_reason: str | None = Field(
+        None,
+        description="Why the exact SOCP scored the plan although the network was asked for (outside its "
+        "training envelope); null otherwise.",
+    )
     model: str
     timing_ms: dict[str, float]
 
@@ -346,6 +361,10 @@ class FgeOut(WireModel):
     eta_best_socp: float | None = Field(description="Best SOCP eta over the occupied cells, N m.")
     baselines: dict[str, BaselineOut] = Field(
         description="random (mean over draws) and centre (nearest the box centre)."
+    )
+    scorer: str = Field("network", description="network, or socp where the trial lay outside its training envelope.")
+    box_extents: Vec3 | None = Field(
+        None, description="The plan's box sides (long horizontal, short horizontal, up), metres."
     )
 
 

@@ -231,6 +231,7 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         object_hint: Vec | None = None,
         frame_id: str | None = None,
         certify: bool | None = None,
+        rerank: int | None = None,
         max_poses: int | None = None,
         threshold: float | None = None,
         grid_pitch: float | None = None,
@@ -246,6 +247,8 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         crop, with ``object_hint`` a point near the wanted object, shape (3,), metres) say how the
         service conditions the cloud; :attr:`PlanResult.cloud` reports what it kept and removed.
         ``gripper`` overrides fields of the default Franka Panda hand (``{"max_opening": 0.085}``).
+        ``rerank``: how many of the network's best cells the service solves by the exact SOCP and
+        tries first (each pose of them carries :attr:`Pose.eta`).
         Options left ``None`` take the service's defaults.
         """
         options = {k: v for k, v in locals().items() if k not in ("self", "points")}

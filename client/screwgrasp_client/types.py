@@ -63,6 +63,8 @@ class Pose:
         contacts: The finger contacts, shape (2, 3), metres.
         approach_face: ``+z``, ``+x`` or ``-x`` of the object frame.
         certificate: The SOCP at the contacts when ``certify`` was asked.
+        eta: The exact SOCP eta of its cell's contacts, N m, where the re-rank (``rerank``)
+            solved it; ``None`` otherwise.
     """
 
     rank: int
@@ -78,6 +80,7 @@ class Pose:
     contacts: Array
     approach_face: str
     certificate: MetricResult | None = None
+    eta: float | None = None
 
     @property
     def pregrasp_matrix(self) -> Array:
@@ -104,6 +107,7 @@ class Pose:
             contacts=np.asarray(body["contacts"], dtype=np.float64).reshape(2, 3),
             approach_face=str(body["approach_face"]),
             certificate=None if cert is None else MetricResult.from_json(cert),
+            eta=None if body.get("eta") is None else float(body["eta"]),
         )
 
 
@@ -190,6 +194,9 @@ class PlanResult:
         box_extents: Box sizes, shape (3,).
         object_frame: ``T_request,O``, shape (4, 4).
         cloud: What cloud conditioning kept and removed, and the box estimator.
+        scorer: ``network`` or ``socp``: what scored the grid.
+        scorer_reason: Why the exact SOCP scored it although the network was asked for (the
+            request lay outside the network's training envelope); ``None`` otherwise.
         model: The network (or ``socp``) that scored the grid.
         timing_ms: The service's stage timings.
         raw: The whole response body.
@@ -204,6 +211,8 @@ class PlanResult:
     box_extents: Array
     object_frame: Array
     cloud: CloudReport
+    scorer: str
+    scorer_reason: str | None
     model: str
     timing_ms: dict[str, float]
     raw: dict[str, Any] = field(repr=False)
@@ -222,6 +231,8 @@ class PlanResult:
             box_extents=np.asarray(box["extents"], dtype=np.float64),
             object_frame=np.asarray(body["object_frame"]["matrix"], dtype=np.float64),
             cloud=CloudReport.from_json(body["cloud"]),
+            scorer=str(body["scorer"]),
+            scorer_reason=body.get("scorer_reason"),
             model=body["model"],
             timing_ms=dict(body["timing_ms"]),
             raw=body,

@@ -80,6 +80,9 @@ def fge_run(
     k: Annotated[int | None, typer.Option("--k", help="Network cells (default by source: 10 sim, 5 real).")] = None,
     m: Annotated[int | None, typer.Option("--m", help="SOCP cells (default by source: 100 sim, 50 real).")] = None,
     model: Annotated[str, typer.Option("--model", help="Shipped network to evaluate.")] = "v2",
+    rerank: Annotated[
+        int | None, typer.Option("--rerank", min=0, help="Exact re-rank cells for every trial (default: the trial's).")
+    ] = None,
     scheduler: Annotated[
         str | None, typer.Option("--scheduler", help="Dask scheduler, tcp://host:8786 (default: a LocalCluster).")
     ] = None,
@@ -90,7 +93,7 @@ def fge_run(
     from service.worker.batch import run_batch
 
     with reported_errors(as_json):
-        summary = run_batch(trials, out, k=k, m=m, model=model, scheduler=scheduler, workers=workers)
+        summary = run_batch(trials, out, k=k, m=m, model=model, rerank=rerank, scheduler=scheduler, workers=workers)
     if as_json:
         print_json(summary.to_dict())
         return

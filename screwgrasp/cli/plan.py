@@ -101,6 +101,10 @@ def plan(
     max_poses: Annotated[int, typer.Option("--max-poses", help="Most poses returned.")] = 10,
     heuristic: Annotated[str, typer.Option("--heuristic", help="cells or random.")] = "cells",
     certify: Annotated[bool, typer.Option("--certify", help="Solve the SOCP for every pose.")] = False,
+    rerank: Annotated[
+        int | None,
+        typer.Option("--rerank", min=0, help="Cells the exact SOCP re-ranks (default: the service's; 0: none)."),
+    ] = None,
     include_grid: Annotated[bool, typer.Option("--include-grid", help="Return every grid cell.")] = False,
     frame_id: Annotated[str, typer.Option("--frame-id", help="Name of the cloud's frame.")] = "base",
     gripper: Annotated[
@@ -126,6 +130,7 @@ def plan(
             "max_poses": max_poses,
             "heuristic": heuristic,
             "certify": certify,
+            **({} if rerank is None else {"rerank": rerank}),
             "include_grid": include_grid,
             "frame_id": frame_id,
             **({} if gripper is None else {"gripper": _gripper(gripper)}),

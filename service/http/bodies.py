@@ -70,7 +70,7 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
     Keys: ``screw_axis`` + ``screw_point`` or ``screw_l`` + ``screw_m`` (``x,y,z``), ``up`` and
     ``object_hint`` (``x,y,z``, metres), ``env_contact`` (``px,py,pz,nx,ny,nz``, repeatable), and
     the scalars ``frame_id``, ``cloud_filter``, ``segment``, ``bbox_method``, ``grid_pitch``,
-    ``threshold``, ``max_poses``, ``scorer``, ``heuristic``, ``certify``, ``include_grid``, and
+    ``threshold``, ``max_poses``, ``scorer``, ``heuristic``, ``certify``, ``rerank``, ``include_grid``, and
     ``gripper`` as a JSON object. Every field of :class:`~service.schemas.PlanParams` has its key (a
     test holds them to it). Unknown keys are refused.
 

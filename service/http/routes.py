@@ -86,7 +86,7 @@ _QUERY_DOC = (
     "For application/octet-stream (float32 little-endian x, y, z) and application/x-npy bodies the "
     "parameters are query parameters: screw_axis and screw_point (or screw_l and screw_m) as "
     "'x,y,z', up and object_hint as 'x,y,z', env_contact 'px,py,pz,nx,ny,nz' (repeatable), frame_id, "
-    "cloud_filter, segment, bbox_method, grid_pitch, threshold, max_poses, scorer, heuristic, certify, "
+    "cloud_filter, segment, bbox_method, grid_pitch, threshold, max_poses, scorer, heuristic, certify, rerank, "
     "include_grid."
 )
 

@@ -26,9 +26,10 @@ from screwmetric.geometry.screw import Screw, transform_screw
 from screwmetric.geometry.se3 import invert, transform_points
 from screwmetric.geometry.segmentation import SupportPlane
 from screwmetric.socp.normalise import min_max
+from screwmetric.socp.problem import MetricParams
 from service.planner.collision import OccupancyGrid
 from service.planner.contacts import FaceCloud, SurfaceEnvelope
-from service.planner.scoring import PairScorer
+from service.planner.scoring import PairScorer, SocpScorer, envelope_violations
 from service.planner.types import ContactFaces, PlanOptions
 
 Array = NDArray[np.float64]
@@ -58,6 +59,9 @@ class FacePlan:
         scene_local: Points of the scene's other objects in {O}, shape (K, 3).
         cell_scores: The cells' scores in [0, 1], shape (nx - 1, nz - 1), once scored
             (:meth:`scored`; ``None`` before).
+        cell_priority: The order the poses are tried in, per cell, when the exact re-rank set one
+            (:meth:`reranked`, :func:`~service.planner.exact.rerank`); ``None``: the scores.
+        cell_eta: The exact SOCP eta of the re-ranked cells, N m (NaN elsewhere), or ``None``.
     """
 
     faces: ContactFaces
@@ -71,11 +75,22 @@ class FacePlan:
     occupied: NDArray[np.bool_]
     scene_local: Array
     cell_scores: Array | None = None
+    cell_priority: Array | None = None
+    cell_eta: Array | None = None
     _derived: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def scored(self, cell_scores: Array) -> FacePlan:
         """This pair with its cells' scores (the derived hand-check structures carried over)."""
         return replace(self, cell_scores=cell_scores)
+
+    def reranked(self, priority: Array, eta: Array) -> FacePlan:
+        """This scored pair with the exact re-rank's priority and etas, shapes (nx - 1, nz - 1)."""
+        return replace(self, cell_priority=priority, cell_eta=eta)
+
+    @property
+    def priority(self) -> Array:
+        """The order the poses are tried in, per cell: the re-rank's, else the scores."""
+        return self.scores if self.cell_priority is None else self.cell_priority
 
     @property
     def scores(self) -> Array:
@@ -292,6 +307,26 @@ def prepare(
         )
     lap("faces")
     return PlanSetup(kept, conditioned.indices, pts.shape[0], box, tuple(face_plans), cloud, timing)
+
+
+def scorer_for(setup: PlanSetup, scorer: PairScorer, params: MetricParams) -> tuple[PairScorer, str | None]:
+    """The scorer a plan uses, and why when it is not the one asked for.
+
+    A network scorer whose training envelope a face pair's box, its screw or its environment
+    contacts fall outside (:func:`~service.planner.scoring.envelope_violations`) gives way to the
+    exact SOCP for the whole plan (the pairs' scores are normalised together, so one scale for
+    all); the reason names what lay outside. Any other scorer is kept, with no reason.
+    """
+    envelope = getattr(scorer, "envelope", None)
+    if envelope is None:
+        return scorer, None
+    reasons: list[str] = []
+    for fp in setup.faces:
+        reasons += envelope_violations(envelope, fp.faces.frame.extents, fp.screw, fp.env_points)
+    if not reasons:
+        return scorer, None
+    listed = "; ".join(dict.fromkeys(reasons))
+    return SocpScorer(params), f"outside network {scorer.name}'s training envelope ({listed}): scored by the exact SOCP"
 
 
 def score_cells(setup: PlanSetup, scorer: PairScorer) -> list[Array]:

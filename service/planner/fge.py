@@ -13,7 +13,7 @@ whose occupied pairs are all infeasible has no FGE (``None``).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -21,28 +21,14 @@ from numpy.typing import NDArray
 
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.screw import Screw
-from screwmetric.socp.fast import solve_batch
-from screwmetric.socp.normalise import fill_infeasible, min_max
-from service.planner.contacts import cell_contacts
-from service.planner.faces import prepare, score_cells
+from screwmetric.socp.normalise import ETA_DIGITS, ETA_TIE, fill_infeasible, min_max
+from service.planner.exact import cell_etas, rerank
+from service.planner.faces import prepare, score_cells, scorer_for
 from service.planner.pipeline import network_scorer
 from service.planner.scoring import PairScorer, SocpScorer
 from service.planner.types import PlanOptions
 
 Array = NDArray[np.float64]
-
-
-#: Solver tolerance on eta, N m. Clarabel stops at a duality gap and residuals of 1e-8 (its
-#: defaults, which both SOCP paths use: docs/socp.md), and the fast path agrees with the cvxpy
-#: reference to 7.7e-11 N m over 200 random instances (``screwgrasp bench socp --n 200``): two
-#: etas closer than this are one value as far as the solver can tell.
-ETA_TOLERANCE = 1e-8
-#: Etas are rounded to this many decimals (N m), one step of ``ETA_TOLERANCE``.
-ETA_DIGITS = 8
-#: A range of rounded etas up to this is a tie (every compared pair normalises to 1). Two etas
-#: within ``ETA_TOLERANCE`` of each other can round one step apart, and the difference of two
-#: rounded values carries float error of about 1e-17, so the bound sits half a step above one step.
-ETA_TIE = 1.5 * ETA_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -67,6 +53,10 @@ class FgeResult:
         eta_best_network: SOCP eta of the network's top cell, N m (None when infeasible).
         eta_best_socp: Best SOCP eta over the occupied cells, N m.
         baselines: ``random`` (mean over draws) and ``centre`` (nearest the box centre).
+        scorer: What ranked the cells: ``network``, or ``socp`` where the trial lay outside the
+            network's training envelope (:func:`~service.planner.faces.scorer_for`).
+        box_extents: The plan's box sides (long horizontal, short horizontal, up), metres, or
+            ``None`` (scores computed from arrays alone).
     """
 
     fge: float | None
@@ -78,6 +68,8 @@ class FgeResult:
     eta_best_network: float | None
     eta_best_socp: float | None
     baselines: dict[str, BaselineScores]
+    scorer: str = "network"
+    box_extents: tuple[float, float, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form of ``screwgrasp fge eval --json``."""
@@ -119,23 +111,23 @@ def fge_trial(
         raise InvalidInputError(f"need 1 <= k < m, got k={k}, m={m}", field="k")
     opts = options or PlanOptions()
     setup = prepare(points, screw, opts)
-    net_cells = score_cells(setup, network or network_scorer())
+    # Ranking I_a is the plan's own: the scorer it uses (the exact SOCP outside the network's
+    # training envelope) and the order its poses are tried in (the exact re-rank's priority).
+    scorer, reason = scorer_for(setup, network or network_scorer(), opts.params)
+    plans = [fp.scored(c) for fp, c in zip(setup.faces, score_cells(setup, scorer), strict=True)]
+    plans = rerank(plans, opts.rerank, setup.cloud.noise, opts.params)
     socp_cells = score_cells(setup, SocpScorer(opts.params))
 
     net_s, socp_s, etas, feasible, dist = [], [], [], [], []
-    for fp, net, socp in zip(setup.faces, net_cells, socp_cells, strict=True):
-        ci, cj = np.nonzero(fp.occupied)
-        measured = cell_contacts(fp.face_cloud(setup.cloud.noise), np.stack([ci, cj], axis=1))
-        contacts = measured.contacts
-        cx, cz = contacts[:, 0, 0], contacts[:, 0, 2]
-        normals = np.broadcast_to(fp.grid.normals[:1], contacts.shape)
-        result = solve_batch(contacts, normals, fp.screw.l, fp.env_points, fp.env_normals, opts.params)
-        net_s.append(net[ci, cj])
-        socp_s.append(socp[ci, cj])
-        etas.append(result.eta)
-        feasible.append(result.feasible)
-        dist.append(np.hypot(cx, cz))
-    return fge_scores(
+    for fp, socp in zip(plans, socp_cells, strict=True):
+        cells = np.argwhere(fp.occupied)
+        eta, ok, contacts = cell_etas(fp, cells, setup.cloud.noise, opts.params)
+        net_s.append(fp.priority[cells[:, 0], cells[:, 1]])
+        socp_s.append(socp[cells[:, 0], cells[:, 1]])
+        etas.append(eta)
+        feasible.append(ok)
+        dist.append(np.hypot(contacts[:, 0, 0], contacts[:, 0, 2]))
+    scores = fge_scores(
         np.concatenate(etas),
         np.concatenate(feasible),
         np.concatenate(net_s),
@@ -145,6 +137,12 @@ def fge_trial(
         m=m,
         random_draws=random_draws,
         seed=seed,
+    )
+    ext = setup.box.extents
+    return replace(
+        scores,
+        scorer="network" if reason is None else "socp",
+        box_extents=(float(ext[0]), float(ext[1]), float(ext[2])),
     )
 
 
@@ -166,7 +164,8 @@ def fge_scores(
         eta: SOCP eta of each occupied cell's contact pair, shape (N,), N m (any value where
             infeasible).
         feasible: Whether that SOCP is feasible, shape (N,).
-        network_score: The network's cell score (ranking I_a), shape (N,), in [0, 1].
+        network_score: The plan's cell ranking I_a (the network's score, or the exact re-rank's
+            priority where it ran), shape (N,).
         socp_score: The SOCP's cell score (ranking I_c), shape (N,).
         centre_distance: Distance of the cell's contact from the face centre, shape (N,), metres.
         k: Network cells compared.

@@ -4,7 +4,8 @@ For every occupied cell above the cut (or random region points), the finger cont
 measured surface (:mod:`service.planner.contacts`), the grasp centre mid-way between them, and
 approaches through the +x, -x and top faces of {O} (never the bottom). A pose is kept when the
 fingers reach the centre, the hand stays above the support plane, and no point of the object or
-of the scene's other objects is inside the hand's boxes; ranked by cell score, then top
+of the scene's other objects is inside the hand's boxes; ranked by the exact re-rank's priority
+(:mod:`service.planner.exact`; without it the cell score), then cell score, then top
 approaches first, then nearness to the best cell.
 
 The opening is the pose's own: the fingers open past the measured surface by the hand's
@@ -48,6 +49,8 @@ class _Candidates(NamedTuple):
     """Grasp centres to try, one row each (face pair ``k``, centre in that pair's {O})."""
 
     score: Array  # (n,)
+    priority: Array  # (n,) the order tried in: the exact re-rank's, else the score
+    eta: Array  # (n,) the re-rank's exact eta, NaN where not solved
     k: NDArray[np.int64]  # (n,)
     centre: Array  # (n, 3); y mid-way between the measured contacts
     contacts: Array  # (n, 2, 3) in {O}
@@ -91,17 +94,17 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
             contacts[:, :, 0] = xz[:, None, 0]
             contacts[:, :, 2] = xz[:, None, 1]
         centre = contacts.mean(axis=1)
-        parts.append((fp.scores[cells[:, 0], cells[:, 1]], np.full(cells.shape[0], k), centre, contacts))
+        ci, cj = cells[:, 0], cells[:, 1]
+        eta = np.full(ci.shape[0], np.nan) if fp.cell_eta is None else fp.cell_eta[ci, cj]
+        parts.append((fp.scores[ci, cj], fp.priority[ci, cj], eta, np.full(ci.shape[0], k), centre, contacts))
     if not parts:
         empty = np.zeros(0)
-        return _Candidates(empty, np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 2, 3)), empty)
-    contacts = np.concatenate([p[3] for p in parts])
+        return _Candidates(
+            empty, empty, empty, np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 2, 3)), empty
+        )
+    score, priority, eta, k_of, centre, contacts = (np.concatenate(column) for column in zip(*parts, strict=True))
     return _Candidates(
-        np.concatenate([p[0] for p in parts]),
-        np.concatenate([p[1] for p in parts]).astype(np.int64),
-        np.concatenate([p[2] for p in parts]),
-        contacts,
-        contacts[:, 1, 1] - contacts[:, 0, 1],
+        score, priority, eta, k_of.astype(np.int64), centre, contacts, contacts[:, 1, 1] - contacts[:, 0, 1]
     )
 
 
@@ -161,7 +164,7 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
     gripper = opts.gripper
     faces = list(APPROACHES)
     score, k_of, centre = cand.score, cand.k, cand.centre
-    best = int(np.argmax(score))
+    best = int(np.lexsort((-score, -cand.priority))[0])  # the first tried
     near = np.where(k_of == k_of[best], np.linalg.norm(centre - centre[best], axis=1), np.inf)
     # Every (centre, approach) candidate, checked at once: opening, reach, support plane, collisions.
     n_c, n_a = score.shape[0], len(faces)
@@ -198,10 +201,12 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
         free = hits.reshape(rows.size, n_a, 3).sum(axis=2) == 0
         fits = wanted <= gripper.max_opening + 1e-12
         ok[rows] = (depth <= gripper.finger_depth) & above & free & fits
-    # Rank: cell score, then approach from above, then nearness to the best cell.
+    # Rank: priority (the exact re-rank's, else the cell score), cell score, then approach from
+    # above, then nearness to the best cell.
+    priority = cand.priority
     order = sorted(
         ((i, a) for i in range(n_c) for a in range(n_a) if ok[i, a]),
-        key=lambda ia: (-score[ia[0]], faces[ia[1]] != "+z", near[ia[0]]),
+        key=lambda ia: (-priority[ia[0]], -score[ia[0]], faces[ia[1]] != "+z", near[ia[0]]),
     )
     poses: list[GraspPose] = []
     to_requests = [fp.faces.frame.transform() for fp in face_plans]  # T_request,O per face pair
@@ -224,6 +229,7 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
                 contacts=transform_points(to_request, cand.contacts[i]),
                 approach_face=face,
                 faces=k,
+                eta=None if np.isnan(cand.eta[i]) else float(cand.eta[i]),
             )
         )
     return poses

@@ -21,6 +21,10 @@ Array = NDArray[np.float64]
 Scorer = Literal["network", "socp"]
 Heuristic = Literal["cells", "random"]
 CloudFilter = Literal["robust", "none"]
+#: Cells the exact re-rank solves by default (docs/planner.md: the measured cost and benefit).
+DEFAULT_RERANK = 0
+#: The most cells a plan may ask the re-rank to solve (a batch of 0.2 ms solves each).
+MAX_RERANK = 200
 Segment = Literal["none", "auto"]
 
 
@@ -44,6 +48,8 @@ class PlanOptions:
         scorer: ``network`` (fast) or ``socp`` (exact, slow).
         heuristic: ``cells`` (cell centres) or ``random`` (random points of the region).
         certify: Solve the SOCP for every returned pose.
+        rerank: Solve the SOCP at the network's best ``rerank`` occupied cells and try their poses
+            first, in the order of their exact eta (0: the network's order alone).
         include_grid: Return every grid cell with its score.
         env_contacts: Environment point contacts, request frame.
         fit_margin: Extra room a face pair must leave inside the maximum opening, metres.
@@ -68,6 +74,7 @@ class PlanOptions:
     scorer: Scorer = "network"
     heuristic: Heuristic = "cells"
     certify: bool = False
+    rerank: int = DEFAULT_RERANK
     include_grid: bool = False
     env_contacts: tuple[EnvContact, ...] = ()
     fit_margin: float = 0.005
@@ -84,6 +91,8 @@ class PlanOptions:
             raise InvalidInputError(f"threshold must be in (0, 1], got {self.threshold}", field="threshold")
         if not (np.isfinite(self.grid_pitch) and 0.001 <= self.grid_pitch <= 0.1):
             raise InvalidInputError(f"grid_pitch must be in [0.001, 0.1] m, got {self.grid_pitch}", field="grid_pitch")
+        if not 0 <= self.rerank <= MAX_RERANK:
+            raise InvalidInputError(f"rerank must be in [0, {MAX_RERANK}], got {self.rerank}", field="rerank")
         if self.max_poses < 1:
             raise InvalidInputError(f"max_poses must be >= 1, got {self.max_poses}", field="max_poses")
         if self.scorer not in ("network", "socp"):
@@ -205,6 +214,8 @@ class GraspPose:
         approach_face: Face of {O} the hand comes through (``+x``, ``-x`` or ``+z``).
         faces: Index into ``PlanResult.contact_faces``.
         certificate: The SOCP result at these contacts when ``certify`` was asked.
+        eta: The exact SOCP eta of its cell's measured contacts, N m, when the plan solved it
+            (the exact re-rank, ``rerank``); ``None`` otherwise or where infeasible.
     """
 
     rank: int
@@ -218,6 +229,7 @@ class GraspPose:
     approach_face: str
     faces: int
     certificate: MetricResult | None = None
+    eta: float | None = None
 
 
 @dataclass(frozen=True)
@@ -237,6 +249,8 @@ class PlanResult:
         poses: Ranked poses.
         gripper: The gripper used.
         scorer: ``network`` or ``socp``.
+        scorer_reason: Why the plan was scored by the exact SOCP although the network was asked
+            for (the request lay outside its training envelope), else ``None``.
         model: Model name (for the network scorer) or ``socp``.
         timing_ms: Stage name -> milliseconds.
     """
@@ -252,5 +266,6 @@ class PlanResult:
     poses: tuple[GraspPose, ...]
     gripper: Gripper
     scorer: str
+    scorer_reason: str | None
     model: str
     timing_ms: dict[str, float]

@@ -163,6 +163,7 @@ def run_batch(
     k: int | None = None,
     m: int | None = None,
     model: str = "v2",
+    rerank: int | None = None,
     scheduler: str | None = None,
     workers: int | None = None,
     retries: int = 3,
@@ -176,6 +177,7 @@ def run_batch(
         k: Network cells (default by each trial's source: 10 simulated, 5 real).
         m: SOCP cells (100 simulated, 50 real).
         model: Shipped network to evaluate.
+        rerank: The exact re-rank's cells for every trial (``None``: each trial's own plan option).
         scheduler: Dask scheduler address (``tcp://host:8786``); ``None`` starts a LocalCluster.
         workers: LocalCluster worker processes (default: the machine's cores).
         retries: Times a failing task is retried.
@@ -190,7 +192,8 @@ def run_batch(
     files = list_trials(trials_dir)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    check_manifest(out_dir, {"version": MANIFEST_VERSION, "k": k, "m": m, "model": model}, "evaluation")
+    settings = {"version": MANIFEST_VERSION, "k": k, "m": m, "model": model}
+    check_manifest(out_dir, settings if rerank is None else {**settings, "rerank": rerank}, "evaluation")
     done = {str(r["trial_id"]) for r in read_results(out_dir)}
     pending = list(_pending(files, done))
     n_workers = workers or os.cpu_count() or 1
@@ -218,7 +221,16 @@ def run_batch(
                 client.run(warm_worker, model)
                 startup = time.perf_counter() - start
                 futures = [
-                    client.submit(evaluate_trial, doc, k, m, model, key=f"fge-{model}-{k}-{m}-{tid}", retries=retries)
+                    client.submit(
+                        evaluate_trial,
+                        doc,
+                        k,
+                        m,
+                        model,
+                        rerank,
+                        key=f"fge-{model}-{k}-{m}-{rerank}-{tid}",
+                        retries=retries,
+                    )
                     for tid, doc in to_run
                 ]
                 bar = tqdm(total=len(to_run), unit="trial", disable=not progress, desc="fge", smoothing=0.1)

@@ -20,6 +20,24 @@ from service.worker.batch import read_results
 
 RANKINGS = ("network", "random", "centre")
 GOOD = 0.9
+#: Size classes of a trial's box, by its short horizontal side (the jaw side) and the other two,
+#: metres: the edges of the v2 network's training data (jaw side from 20 mm, the others from
+#: 40 mm, models/data/chunks.py), where issue #12 found its blind spots.
+THIN_JAW = 0.02
+SHORT_SIDE = 0.04
+SIZE_CLASSES = ("jaw < 20 mm", "a side < 40 mm", "regular", "unknown")
+
+
+def size_class(box_extents: Iterable[float] | None) -> str:
+    """The size class of a box ``(long horizontal, short horizontal, up)``, metres (:data:`SIZE_CLASSES`)."""
+    if box_extents is None:
+        return "unknown"
+    long_side, jaw, height = (float(v) for v in box_extents)
+    if jaw < THIN_JAW:
+        return "jaw < 20 mm"
+    if min(long_side, height) < SHORT_SIDE:
+        return "a side < 40 mm"
+    return "regular"
 
 
 @dataclass(frozen=True)
@@ -70,12 +88,17 @@ class Report:
         overall: The whole batch.
         groups: One summary per (object, task), sorted by name.
         tasks: One summary per task over every object.
+        objects: One summary per object over every task (``task`` is ``all``).
+        size_classes: One summary per size class of the plan's box (:func:`size_class`; in
+            ``object``), and one per scorer (``scorer: network`` / ``scorer: socp``).
         histogram: Path of the histogram PNG (None when not drawn).
     """
 
     overall: GroupSummary
     groups: list[GroupSummary]
     tasks: list[GroupSummary]
+    objects: list[GroupSummary]
+    size_classes: list[GroupSummary]
     histogram: str | None
 
     def to_dict(self) -> dict[str, Any]:
@@ -206,6 +229,8 @@ def to_markdown(report: Report) -> str:
         lines += [f"![FGE histogram]({Path(report.histogram).name})", ""]
     lines += ["## Overall", "", *_md_rows([o]), "", "## By task", "", *_md_rows(report.tasks), ""]
     lines += ["## The network against both baselines, by task", "", *_ranking_rows([o, *report.tasks]), ""]
+    lines += ["## By object (every task)", "", *_md_rows(report.objects), ""]
+    lines += ["## By size class of the box, and by scorer", "", *_md_rows(report.size_classes), ""]
     lines += ["## By object and task", "", *_md_rows(report.groups), ""]
     return "\n".join(lines)
 
@@ -227,14 +252,23 @@ def build_report(out: str | Path, *, plot: bool = True, title: str = "FGE") -> R
         raise InvalidInputError(f"{out_dir} holds no results; run `screwgrasp fge run` first", field="out")
     by_group: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     by_task: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    by_object: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    by_size: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
+        result = row.get("result") or {}
         by_group[(str(row.get("object", "unknown")), str(row.get("task", "unknown")))].append(row)
         by_task[str(row.get("task", "unknown"))].append(row)
+        by_object[str(row.get("object", "unknown"))].append(row)
+        by_size[size_class(result.get("box_extents"))].append(row)
+        by_size[f"scorer: {result.get('scorer', 'network')}"].append(row)
+    size_order = [*SIZE_CLASSES, "scorer: network", "scorer: socp"]
     histogram = str(plot_histograms(rows, out_dir / "fge_histogram.png", title)) if plot else None
     report = Report(
         overall=summarise(rows),
         groups=[summarise(r, o, t) for (o, t), r in sorted(by_group.items())],
         tasks=[summarise(r, "all", t) for t, r in sorted(by_task.items())],
+        objects=[summarise(r, o, "all") for o, r in sorted(by_object.items())],
+        size_classes=[summarise(by_size[c], c, "all") for c in size_order if c in by_size],
         histogram=histogram,
     )
     (out_dir / "report.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")

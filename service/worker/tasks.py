@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import socket
 import time
+from dataclasses import replace
 from typing import Any
 
 from screwmetric.errors import ScrewGraspError
@@ -23,7 +24,9 @@ from service.worker.trial import parse_trial
 RANDOM_DRAWS = 1000
 
 
-def evaluate_trial(text: str | bytes, k: int | None = None, m: int | None = None, model: str = "v2") -> dict[str, Any]:
+def evaluate_trial(
+    text: str | bytes, k: int | None = None, m: int | None = None, model: str = "v2", rerank: int | None = None
+) -> dict[str, Any]:
     """FGE of one trial document, as a result row.
 
     Args:
@@ -31,6 +34,7 @@ def evaluate_trial(text: str | bytes, k: int | None = None, m: int | None = None
         k: Network cells (the trial's source sets the default: 10 simulated, 5 real).
         m: SOCP cells (100 simulated, 50 real).
         model: Shipped network whose ranking is evaluated.
+        rerank: The exact re-rank's cells for every trial (``None``: each trial's own plan option).
 
     Returns:
         ``{"trial_id", "object", "task", "source", "seed", "k", "m", "model", "status": "ok" |
@@ -51,11 +55,12 @@ def evaluate_trial(text: str | bytes, k: int | None = None, m: int | None = None
     try:
         trial = trial_to_domain(wire)
         kk, mm = trial.k_m(k, m)
-        row.update(k=kk, m=mm)
+        options = trial.options if rerank is None else replace(trial.options, rerank=rerank)
+        row.update(k=kk, m=mm, rerank=options.rerank)
         result = fge_trial(
             trial.points,
             trial.screw,
-            trial.options,
+            options,
             k=kk,
             m=mm,
             network=network_scorer(model),

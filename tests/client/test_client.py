@@ -124,6 +124,7 @@ def test_client_parses_every_field_the_server_schema_defines():
         "contacts",
         "approach_face",
         "certificate",
+        "eta",
     }
     assert used <= pose_fields
     assert {"frame_id", "poses", "region", "bounding_box", "object_frame", "model", "timing_ms"} <= set(

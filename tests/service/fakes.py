@@ -69,6 +69,7 @@ def plan_result(cloud: CloudReport = SCENE_REPORT) -> PlanResult:
         ),
         gripper=PANDA,
         scorer="network",
+        scorer_reason=None,
         model="v2",
         timing_ms={"total": 1.5},
     )

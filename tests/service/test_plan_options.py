@@ -40,6 +40,7 @@ QUERY = [
     ("scorer", "socp"),
     ("heuristic", "random"),
     ("certify", "true"),
+    ("rerank", "8"),
     ("include_grid", "true"),
     ("env_contact", "0.5,0.1,0,0,0,1"),
     ("gripper", '{"max_opening": 0.085}'),

@@ -32,6 +32,8 @@ def _flat(d: dict, prefix: str = "") -> dict:
     for key, value in d.items():
         if isinstance(value, dict):
             out.update(_flat(value, f"{prefix}{key}."))
+        elif isinstance(value, (list, tuple)):
+            out.update({f"{prefix}{key}.{i}": v for i, v in enumerate(value)})
         else:
             out[prefix + key] = value
     return out

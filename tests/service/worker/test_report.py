@@ -68,3 +68,29 @@ def test_report_files(out):
 def test_no_results(tmp_path):
     with pytest.raises(InvalidInputError, match="fge run"):
         build_report(tmp_path)
+
+
+def test_report_groups_by_object_and_by_size_class(tmp_path):
+    """A domino-thin box, a short one and a regular one fall in their classes (hand-sorted sizes)."""
+    from service.worker.report import size_class
+
+    assert size_class((0.089, 0.0127, 0.175)) == "jaw < 20 mm"  # the domino box
+    assert size_class((0.10, 0.05, 0.026)) == "a side < 40 mm"  # 26 mm tall
+    assert size_class((0.16, 0.06, 0.21)) == "regular"
+    assert size_class(None) == "unknown"
+    rows = [
+        _row("a", "domino", "random", 1.0, 1.0),
+        _row("b", "domino", "pivot", 1.0, 0.5),
+        _row("c", "cracker", "random", 1.0, 0.95),
+    ]
+    rows[0]["result"] |= {"box_extents": [0.089, 0.0127, 0.175], "scorer": "socp"}
+    rows[1]["result"] |= {"box_extents": [0.089, 0.0127, 0.175], "scorer": "socp"}
+    rows[2]["result"] |= {"box_extents": [0.16, 0.06, 0.21], "scorer": "network"}
+    results_path(tmp_path).write_bytes(b"".join(orjson.dumps(r) + b"\n" for r in rows))
+    report = build_report(tmp_path, plot=False)
+    objects = {g.object: g for g in report.objects}
+    assert objects["domino"].trials == 2 and objects["domino"].task == "all"
+    assert objects["domino"].scores["network"]["fge_at_1"].fraction_ge_0_9 == pytest.approx(0.5)
+    classes = {g.object: g.trials for g in report.size_classes}
+    assert classes == {"jaw < 20 mm": 2, "regular": 1, "scorer: network": 1, "scorer: socp": 2}
+    assert "## By size class of the box, and by scorer" in (tmp_path / "report.md").read_text()
