@@ -4,6 +4,12 @@
   (:func:`~service.planner.contacts.cell_contacts`, pads parallel: inward normals ``+-y`` of
   {O}), one batched solve per face pair. FGE scores a plan against these (issue #12's exact
   re-rank and :func:`~service.planner.fge.fge_trial` both call it).
+* :func:`exact_plans`: every occupied cell solved at its measured contacts, the cells' scores
+  their normalised etas: how a plan is scored outside the network's training envelope (the
+  measured surface, not the box's faces, is what the fingers touch; on a can or a bottle the two
+  rank differently).
+* :func:`scored_plans`: the one way a plan and its FGE score the face pairs (the network and
+  the re-rank, or the exact SOCP outside the envelope).
 * :func:`rerank`: the network's ``k`` best occupied cells over every face pair, solved exactly
   and put first in the order of their eta (issue #12): a network good to a Spearman of 0.95
   still swaps near-equal cells, and the exact metric on a handful of them costs a few
@@ -14,14 +20,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
 from screwmetric.socp.fast import solve_batch
-from screwmetric.socp.normalise import ETA_DIGITS, ETA_TIE, min_max
+from screwmetric.socp.normalise import ETA_DIGITS, ETA_TIE, fill_infeasible, min_max
 from screwmetric.socp.problem import MetricParams
 from service.planner.contacts import cell_contacts
-from service.planner.faces import FacePlan
+from service.planner.faces import FacePlan, PlanSetup, score_cells, scorer_for
+from service.planner.scoring import PairScorer
+from service.planner.types import PlanOptions
 
 Array = NDArray[np.float64]
 
@@ -95,3 +105,55 @@ def rerank(face_plans: list[FacePlan], k: int, noise: float | None, params: Metr
         cell_eta[ci, cj] = np.where(feasible[mine], etas[mine], np.nan)
         out.append(fp.reranked(priority, cell_eta))
     return out
+
+
+def exact_plans(face_plans: tuple[FacePlan, ...], noise: float | None, params: MetricParams) -> list[FacePlan]:
+    """The face pairs scored by the SOCP at every occupied cell's measured contacts.
+
+    Etas are filled (infeasible cells at the worst feasible eta), rounded to solver tolerance and
+    min-max normalised over every pair together; unoccupied cells score 0 (no surface was
+    measured there). The scores are the priority, and ``cell_eta`` holds every feasible eta.
+    """
+    found = []
+    for fp in face_plans:
+        cells = np.argwhere(fp.occupied)
+        eta, ok, _ = cell_etas(fp, cells, noise, params)
+        found.append((cells, eta, ok))
+    eta_all = np.concatenate([e for _, e, _ in found])
+    ok_all = np.concatenate([o for _, _, o in found])
+    norm = min_max(np.round(fill_infeasible(eta_all, ok_all), ETA_DIGITS), ETA_TIE) if eta_all.size else eta_all
+    out, offset = [], 0
+    for fp, (cells, eta, ok) in zip(face_plans, found, strict=True):
+        scores, cell_eta = np.zeros(fp.occupied.shape), np.full(fp.occupied.shape, np.nan)
+        n = cells.shape[0]
+        scores[cells[:, 0], cells[:, 1]] = norm[offset : offset + n]
+        cell_eta[cells[:, 0], cells[:, 1]] = np.where(ok, eta, np.nan)
+        offset += n
+        out.append(fp.scored(scores).reranked(scores, cell_eta))
+    return out
+
+
+def scored_plans(
+    setup: PlanSetup, scorer: PairScorer, opts: PlanOptions, lap: Callable[[str], None] = lambda stage: None
+) -> tuple[list[FacePlan], PairScorer, str | None]:
+    """The face pairs scored as a plan scores them: the one path of the planner and of FGE.
+
+    Inside the scorer's training envelope (:func:`~service.planner.faces.scorer_for`), the
+    scorer's cell scores, then the exact re-rank of ``opts.rerank`` cells; outside it,
+    :func:`exact_plans`. ``lap`` is called after ``score`` and after ``rerank``.
+
+    Returns:
+        The scored pairs, the scorer that scored them (the SOCP outside the envelope) and the
+        reason when it is not the one asked for.
+    """
+    used, reason = scorer_for(setup, scorer, opts.params)
+    if reason is not None:
+        plans = exact_plans(setup.faces, setup.cloud.noise, opts.params)
+        lap("score")
+        lap("rerank")
+        return plans, used, reason
+    plans = [fp.scored(cells) for fp, cells in zip(setup.faces, score_cells(setup, used), strict=True)]
+    lap("score")
+    plans = rerank(plans, opts.rerank, setup.cloud.noise, opts.params)
+    lap("rerank")
+    return plans, used, None

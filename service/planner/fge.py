@@ -22,8 +22,8 @@ from numpy.typing import NDArray
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.screw import Screw
 from screwmetric.socp.normalise import ETA_DIGITS, ETA_TIE, fill_infeasible, min_max
-from service.planner.exact import cell_etas, rerank
-from service.planner.faces import prepare, score_cells, scorer_for
+from service.planner.exact import cell_etas, scored_plans
+from service.planner.faces import prepare, score_cells
 from service.planner.pipeline import network_scorer
 from service.planner.scoring import PairScorer, SocpScorer
 from service.planner.types import PlanOptions
@@ -113,9 +113,7 @@ def fge_trial(
     setup = prepare(points, screw, opts)
     # Ranking I_a is the plan's own: the scorer it uses (the exact SOCP outside the network's
     # training envelope) and the order its poses are tried in (the exact re-rank's priority).
-    scorer, reason = scorer_for(setup, network or network_scorer(), opts.params)
-    plans = [fp.scored(c) for fp, c in zip(setup.faces, score_cells(setup, scorer), strict=True)]
-    plans = rerank(plans, opts.rerank, setup.cloud.noise, opts.params)
+    plans, _, reason = scored_plans(setup, network or network_scorer(), opts)
     socp_cells = score_cells(setup, SocpScorer(opts.params))
 
     net_s, socp_s, etas, feasible, dist = [], [], [], [], []

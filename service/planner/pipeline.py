@@ -7,9 +7,10 @@ Orchestration only; each step lives in its own module and is timed (``PlanResult
    (:mod:`screwmetric.geometry.conditioning`); the box (gravity-aligned by default, faces by the
    edge fit of :mod:`screwmetric.geometry.edges`); for each horizontal box axis whose face pair
    fits the gripper (none: ``object_too_wide``), {O}, the antipodal grid and the projection;
-2. ``score``: every grid pair in one batch per face pair (network or SOCP; the exact SOCP when
-   the request lies outside the network's training envelope, with the reason), min-max
-   normalised over all candidate pairs together; cells score the mean of their 4 corners;
+2. ``score``: every grid pair in one batch per face pair (network or SOCP), min-max normalised
+   over all candidate pairs together; cells score the mean of their 4 corners; outside the
+   network's training envelope, the SOCP at every occupied cell's measured contacts instead,
+   with the reason (:func:`~service.planner.exact.scored_plans`);
    ``rerank`` (:mod:`service.planner.exact`): the SOCP at the best ``rerank`` cells' measured
    contacts sets the order their poses are tried in;
 3. ``region``: each kept point takes the best score of its cells; the region is the points
@@ -34,8 +35,8 @@ from screwmetric.geometry.grid import cell_centres
 from screwmetric.geometry.screw import Screw
 from screwmetric.geometry.se3 import transform_points
 from screwmetric.socp.fast import solve_batch
-from service.planner.exact import rerank
-from service.planner.faces import FacePlan, check_deadline, prepare, score_cells, scorer_for
+from service.planner.exact import scored_plans
+from service.planner.faces import FacePlan, check_deadline, prepare
 from service.planner.poses import rank_poses
 from service.planner.scoring import NetworkScorer, PairScorer, SocpScorer
 from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult
@@ -95,11 +96,7 @@ def plan(
     timing.update(setup.timing_ms)
     tick = time.perf_counter()
 
-    scorer, scorer_reason = scorer_for(setup, scorer, opts.params)
-    face_plans = [fp.scored(cells) for fp, cells in zip(setup.faces, score_cells(setup, scorer), strict=True)]
-    lap("score")
-    face_plans = rerank(face_plans, opts.rerank, setup.cloud.noise, opts.params)
-    lap("rerank")
+    face_plans, scorer, scorer_reason = scored_plans(setup, scorer, opts, lap)
 
     kept_scores = np.full(setup.points.shape[0], -np.inf)
     for fp in face_plans:

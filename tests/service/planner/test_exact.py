@@ -97,7 +97,11 @@ def test_a_thin_box_outside_the_envelope_is_scored_exactly_and_says_why(envelope
     assert result.scorer == "socp" and result.model == "socp"
     reason = result.scorer_reason or ""
     assert "jaw side" in reason and "20-78 mm" in reason
-    assert result.poses
+    assert result.poses and all(p.eta is not None for p in result.poses)  # every cell solved exactly
+    etas = [p.eta for p in result.poses]
+    assert all(a >= b - 1e-7 for a, b in itertools.pairwise(etas))
+    first = result.poses[0]
+    assert first.eta == pytest.approx(reference_eta(result, first, scene.truth.screw, scene.truth.env), abs=1e-6)
 
 
 def test_a_box_inside_the_envelope_keeps_the_network(enveloped):
