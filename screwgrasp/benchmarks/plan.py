@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, cast
 
 import numpy as np
@@ -22,6 +22,7 @@ class PlanBenchmark:
         noise: Gaussian noise on every point, metres.
         outliers: Stray points within 3 cm of the box, as a fraction of ``points``.
         cloud_filter: The plan's ``cloud_filter``.
+        rerank: The plan's ``rerank``.
         runs: Timed runs (after 5 warm-up runs).
         model: Network used.
         p50_ms: Median wall time of one ``plan`` call, ms.
@@ -33,6 +34,7 @@ class PlanBenchmark:
     noise: float
     outliers: float
     cloud_filter: str
+    rerank: int
     runs: int
     model: str
     p50_ms: float
@@ -52,15 +54,19 @@ def run_plan_benchmark(
     noise: float = 0.001,
     outliers: float = 0.0,
     cloud_filter: str = "robust",
+    rerank: int | None = None,
 ) -> PlanBenchmark:
     """Time ``plan`` (network scorer, pivot with table contacts) on a 16 x 6 x 21 cm box.
 
     The cloud is :func:`~screwmetric.geometry.synthetic.sensor_scene`'s: ``points`` on the seen
-    faces with ``noise``, plus ``outliers`` x ``points`` strays.
+    faces with ``noise``, plus ``outliers`` x ``points`` strays. ``rerank``: the plan option
+    (``None``: its default).
     """
     scene = sensor_scene(extents=(0.16, 0.06, 0.21), n=points, noise=noise, outliers=outliers)
     scorer = network_scorer(model)
     options = PlanOptions(env_contacts=scene.truth.env, cloud_filter=cast(CloudFilter, cloud_filter))
+    if rerank is not None:
+        options = replace(options, rerank=rerank)
     for _ in range(5):
         plan(scene.points, scene.truth.screw, options, scorer=scorer)
     totals, stages = [], []
@@ -75,6 +81,7 @@ def run_plan_benchmark(
         noise=noise,
         outliers=outliers,
         cloud_filter=cloud_filter,
+        rerank=options.rerank,
         runs=runs,
         model=model,
         p50_ms=float(np.median(totals)),

@@ -63,6 +63,9 @@ def bench_plan(
         float, typer.Option("--outliers", min=0.0, max=1.0, help="Strays within 3 cm, fraction of the points.")
     ] = 0.0,
     cloud_filter: Annotated[str, typer.Option("--cloud-filter", help="robust (default) or none.")] = "robust",
+    rerank: Annotated[
+        int | None, typer.Option("--rerank", min=0, help="Cells the exact re-rank solves (default: the plan's).")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
 ) -> None:
     """Time the in-process planner on a synthetic box of N points (p50, p99, stage medians)."""
@@ -71,7 +74,13 @@ def bench_plan(
 
     with reported_errors(as_json):
         result = run_plan_benchmark(
-            points=points, runs=runs, model=model, noise=noise, outliers=outliers, cloud_filter=cloud_filter
+            points=points,
+            runs=runs,
+            model=model,
+            noise=noise,
+            outliers=outliers,
+            cloud_filter=cloud_filter,
+            rerank=rerank,
         )
     if as_json:
         print_json(result.to_dict())

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from screwgrasp.numbers.entries import PAPER_ROBOT, percent, span
+from screwgrasp.numbers.exact_tables import rerank_table
 from screwgrasp.numbers.measurement import runs_of
 
 Renderer = Callable[[Mapping[str, Any]], str]
@@ -358,6 +359,7 @@ DOC_REGIONS: dict[str, dict[str, Renderer]] = {
         "plan-2k": _plan_size("plan-sizes", 0),
         "plan-20k": _plan_size("plan", 0, bold=True),
         "plan-200k": _plan_size("plan-sizes", 1),
+        "rerank-table": rerank_table,
     },
     "docs/geometry.md": {"cloud-extents": _cloud_extents, "cloud-real": _cloud_real},
     "docs/fge.md": {

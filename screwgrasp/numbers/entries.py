@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+from screwgrasp.numbers.exact_tables import MEASUREMENTS
 from screwgrasp.numbers.measurement import (
     CommandRun,
     Measurement,
@@ -184,7 +185,18 @@ def _study_400(runs: Sequence[CommandRun]) -> str:
         f"{percent(ctr['fge']['fraction_ge_0_9'])}; `out/numbers/study-400/fge/report.md`): FGE is lenient "
         f"(DESIGN.md §6), FGE@1 is the score that separates planners; {refused} of {overall['trials']} refused, "
         f"{overall['no_fge']} without FGE; {runs[0].wall_s:.0f} s"
+        + "".join(f"; {_served(run, seed)}" for seed, run in enumerate(runs))
     )
+
+
+def _served(run: CommandRun, seed: int) -> str:
+    """FGE@1 ≥ 0.9 of one seed's run, overall and the objects with it on ≥ 80 % of their trials (issue #12)."""
+    report = run.raw["report"]
+    at_1 = report["overall"]["scores"]["network"]["fge_at_1"]["fraction_ge_0_9"]
+    shares = [g["scores"]["network"]["fge_at_1"]["fraction_ge_0_9"] for g in report.get("objects", [])]
+    shares = [s for s in shares if s is not None]
+    served = sum(s >= 0.8 for s in shares)
+    return f"seed {seed}: FGE@1 ≥ 0.9 on {percent(at_1)}, {served} of {len(shares)} objects on ≥ 80 % of their trials"
 
 
 def _tasks(runs: Sequence[CommandRun]) -> str:
@@ -301,12 +313,15 @@ REGISTRY: tuple[Measurement, ...] = (
     ),
     Measurement(
         "study-400",
-        "the 400-trial protocol (40 objects × 10 random screws), D415 sensor",
-        (_study("study-400", "--objects 40 --screws 10 --tasks random --task-trials 0"),),
-        60,
+        "the 400-trial protocol (40 objects × 10 random screws), D415 sensor, seeds 0 and 1",
+        (
+            _study("study-400", "--objects 40 --screws 10 --tasks random --task-trials 0"),
+            _study("study-400-1", "--objects 40 --screws 10 --tasks random --task-trials 0 --seed 1"),
+        ),
+        120,
         _study_400,
         read=read_study,
-        fresh=("out/numbers/study-400",),
+        fresh=("out/numbers/study-400", "out/numbers/study-400-1"),
     ),
     Measurement(
         "tasks",
@@ -320,6 +335,7 @@ REGISTRY: tuple[Measurement, ...] = (
         read=read_study,
         fresh=("out/numbers/tasks-0", "out/numbers/tasks-1"),
     ),
+    *MEASUREMENTS,
     Measurement("client-check", "client install", ("make client-check",), 30, _client, read=read_client_check),
     Measurement(
         "demo",

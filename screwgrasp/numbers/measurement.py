@@ -88,6 +88,25 @@ def read_study(stdout: str, cwd: Path) -> Any:
     return {**doc, "summary": summary, "report": report}
 
 
+def read_fge_run(stdout: str, cwd: Path) -> Any:
+    """``fge run --json``'s summary with FGE@1 of its ``out``: overall, per object, per scorer.
+
+    Adds ``fge_at_1_fraction_ge_0_9`` (the network's, over the scored trials), ``objects``
+    (``{object: that fraction}``) and ``scorers`` (``{network|socp: trials}``), from
+    :func:`~service.worker.report.build_report` of the run's output directory.
+    """
+    from service.worker.report import build_report
+
+    doc = read_json(stdout, cwd)
+    report = build_report(cwd / doc["out"], plot=False)
+    at_1 = report.overall.scores["network"]["fge_at_1"]
+    objects = {g.object: g.scores["network"]["fge_at_1"].fraction_ge_0_9 for g in report.objects}
+    scorers = {
+        g.object.removeprefix("scorer: "): g.trials for g in report.size_classes if g.object.startswith("scorer")
+    }
+    return {**doc, "fge_at_1_fraction_ge_0_9": at_1.fraction_ge_0_9, "objects": objects, "scorers": scorers}
+
+
 def _number(text: str) -> float | str:
     try:
         return float(text)

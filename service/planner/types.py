@@ -21,8 +21,10 @@ Array = NDArray[np.float64]
 Scorer = Literal["network", "socp"]
 Heuristic = Literal["cells", "random"]
 CloudFilter = Literal["robust", "none"]
-#: Cells the exact re-rank solves by default (docs/planner.md: the measured cost and benefit).
-DEFAULT_RERANK = 0
+#: Cells the exact re-rank solves by default: the smallest k measured (0, 4, 8, 16, 32) with which
+#: FGE@1 >= 0.9 on >= 95 % of the 400-trial protocol's trials and on >= 80 % of every object's,
+#: seeds 0 and 1 (issue #12); it costs about 4 ms a plan here (docs/planner.md).
+DEFAULT_RERANK = 32
 #: The most cells a plan may ask the re-rank to solve (a batch of 0.2 ms solves each).
 MAX_RERANK = 200
 Segment = Literal["none", "auto"]

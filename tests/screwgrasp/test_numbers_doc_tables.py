@@ -149,7 +149,7 @@ def test_the_shipped_cards_are_read_and_the_default_is_the_registry_s():
     from screwgrasp.numbers.doc_tables import load_cards
 
     assert SHOWN == DEFAULT_MODEL
-    assert [card["name"] for card in load_cards()] == ["v1", "v2"]
+    assert [card["name"] for card in load_cards()] == ["v1", "v2", "v3"]
 
 
 def test_the_service_latency_table_marks_a_missed_target():
@@ -211,3 +211,28 @@ def test_the_short_datagen_line():
     assert "v1: 4 cuboids, 120,000 solves, 0.0 % infeasible, 12.0 s, **10,000 solves/s**" in line
     assert "v2: 8 cuboids, 80,000 solves, 25.0 % infeasible, 5.0 s, **16,000 solves/s**" in line
     assert line.endswith("`datagen v1`, `datagen v2`" + SOURCE)
+
+
+def test_the_rerank_table_from_hand_written_runs():
+    """Per k: the fraction and median from the run, the objects at >= 80 % counted by hand, the cost."""
+    from screwgrasp.numbers.exact_tables import RERANK_KS
+
+    fge_runs, cost_runs = [], []
+    for i, k in enumerate(RERANK_KS):
+        objects = {"can": 0.5 + 0.1 * i, "box": 1.0, "duck": 0.75 + 0.05 * i, "none": None}
+        raw = {"fge_at_1_fraction_ge_0_9": 0.5 + 0.1 * i, "fge_at_1_median": 0.9 + 0.01 * i, "objects": objects}
+        raw["scorers"] = {"network": 30, "socp": 10}
+        fge_runs.append(CommandRun(f"screwgrasp fge run --rerank {k}", 40.0, raw))
+        cost_runs.append(
+            CommandRun(
+                f"screwgrasp bench plan --rerank {k}",
+                3.0,
+                {"stages_ms": {"rerank": 0.25 * k}, "p50_ms": 8.0 + 0.25 * k},
+            )
+        )
+    table = DOC_REGIONS["docs/planner.md"]["rerank-table"](_doc(**{"rerank-fge": fge_runs, "rerank-cost": cost_runs}))
+    rows = [line for line in table.splitlines() if line[:3].strip("| ").isdigit()]
+    assert rows[0] == "| 0 | 50.0 % | 0.900 | 1 of 3 | can 50 %, duck 75 %, box 100 % | 0.00 | 8.0 |"
+    # k = 16 (i = 3): can 0.8, duck 0.9, box 1.0: all three served
+    assert rows[3] == "| 16 | 80.0 % | 0.930 | 3 of 3 | can 80 %, duck 90 %, box 100 % | 4.00 | 12.0 |"
+    assert "10 of 40" in table

@@ -69,3 +69,14 @@ def test_the_cli_takes_every_plan_option():
     spelled = {"bbox": "bbox_method", "env_contact": "env_contacts", "screw_axis": "screw", "screw_point": "screw"}
     names = {spelled.get(n, n) for n in inspect.signature(plan_command).parameters}
     assert names >= FIELDS, FIELDS - names
+
+
+def test_the_wire_defaults_are_the_planner_s():
+    """An empty plan request plans with PlanOptions' defaults (the wire repeats them as literals)."""
+    import dataclasses
+
+    from service.convert import plan_params_to_domain
+    from service.planner.types import PlanOptions
+
+    _, options = plan_params_to_domain(PlanParams(screw={"axis": [1, 0, 0], "point": [0, 0, 0]}))
+    assert options == dataclasses.replace(PlanOptions(), env_contacts=())

@@ -23,15 +23,22 @@ from service.grpc.gen.screwgrasp.v1.wire_codec import body_to_message, message_t
 
 
 def without_timings(body: dict) -> dict:
-    """The body with the timings' keys only and the certificates apart (compared by :func:`same_certificates`)."""
+    """The body with the timings' keys only, the certificates and exact etas apart (:func:`same_certificates`).
+
+    The SOCP's answers reproduce to about 1e-12 between solves (Clarabel's reused workspace), so
+    they are compared to 1e-9, the rest of the body exactly.
+    """
     out = dict(body)
     out["timing_ms"] = sorted(body["timing_ms"])
-    out["poses"] = [{k: v for k, v in p.items() if k != "certificate"} for p in body["poses"]]
+    out["poses"] = [{k: v for k, v in p.items() if k not in ("certificate", "eta")} for p in body["poses"]]
     return out
 
 
 def same_certificates(a: dict, b: dict) -> None:
     for mine, theirs in zip(a["poses"], b["poses"], strict=True):
+        assert (mine["eta"] is None) == (theirs["eta"] is None)
+        if mine["eta"] is not None:
+            np.testing.assert_allclose(mine["eta"], theirs["eta"], rtol=1e-9)
         x, y = mine["certificate"], theirs["certificate"]
         assert x["status"] == y["status"] == "optimal"
         np.testing.assert_allclose(x["eta"], y["eta"], rtol=1e-9)

@@ -1,5 +1,6 @@
 """The planner: region, poses, collisions, bad input (DESIGN.md sections 2 and 9)."""
 
+import itertools
 import time
 
 import numpy as np
@@ -68,8 +69,12 @@ def test_poses_are_valid_and_collision_free(scene, scorer):
     result = plan(scene.points, scene.screw, PlanOptions(env_contacts=scene.env, max_poses=30), scorer=scorer)
     assert 10 <= len(result.poses) <= 30
     assert [p.rank for p in result.poses] == list(range(1, len(result.poses) + 1))
-    scores = [p.score for p in result.poses]
-    assert scores == sorted(scores, reverse=True)
+    # The exact re-rank's poses first, best exact eta first; then the rest by cell score.
+    solved = [p.eta for p in result.poses if p.eta is not None]
+    rest = [p.score for p in result.poses if p.eta is None]
+    assert [p.eta is not None for p in result.poses] == [True] * len(solved) + [False] * len(rest)
+    assert all(a >= b - 1e-7 for a, b in itertools.pairwise(solved))  # ties: to solver tolerance
+    assert rest == sorted(rest, reverse=True)
     for pose in result.poses:
         check_pose(pose, scene.points, scene.points[:, 2].min())
 
