@@ -150,7 +150,7 @@ class PlanParams(WireModel):
         32,
         ge=0,
         le=200,
-        description="Solve the exact SOCP at the network's best rerank occupied cells and try their poses first, "
+        description="Solve the exact SOCP at the network's best rerank cells of the region and try their poses first, "
         "in the order of their eta (0: the network's order alone).",
     )
     include_grid: bool = False

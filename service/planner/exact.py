@@ -65,10 +65,14 @@ def cell_etas(
     return np.asarray(result.eta, dtype=np.float64), np.asarray(result.feasible, dtype=bool), contacts
 
 
-def rerank(face_plans: list[FacePlan], k: int, noise: float | None, params: MetricParams) -> list[FacePlan]:
-    """The face pairs with the network's ``k`` best occupied cells re-ranked by the SOCP.
+def rerank(
+    face_plans: list[FacePlan], k: int, noise: float | None, params: MetricParams, threshold: float = 0.0
+) -> list[FacePlan]:
+    """The face pairs with the network's ``k`` best occupied cells of the region re-ranked by the SOCP.
 
-    The ``k`` cells with the highest scores over every pair (ties: the pair and cell order) get
+    Only cells of the region (scores at least ``threshold`` x the best occupied cell's) can give
+    a pose, so only they are solved: the ``k`` with the highest scores over every pair (ties: the
+    pair and cell order) get
     ``priority = RERANKED_PRIORITY + eta'``, ``eta'`` their etas rounded to solver tolerance and
     min-max normalised among the feasible ones (all 1 when they tie; the poses' order then falls
     back on the scores), or :data:`INFEASIBLE_PRIORITY` when infeasible; every other cell keeps
@@ -78,6 +82,7 @@ def rerank(face_plans: list[FacePlan], k: int, noise: float | None, params: Metr
     Args:
         face_plans: Scored face pairs.
         k: Cells to solve; 0 returns ``face_plans`` unchanged.
+        threshold: The plan's region threshold (relative to the best occupied cell's score).
         noise: The measured depth noise, metres, or ``None``.
         params: SOCP parameters.
     """
@@ -85,9 +90,10 @@ def rerank(face_plans: list[FacePlan], k: int, noise: float | None, params: Metr
         return face_plans
     found = [(fp.scores[fp.occupied], np.argwhere(fp.occupied)) for fp in face_plans]
     scores = np.concatenate([s for s, _ in found])
+    region = np.flatnonzero(scores >= threshold * scores.max()) if scores.size else np.zeros(0, dtype=np.int64)
     owner = np.concatenate([np.full(len(s), i) for i, (s, _) in enumerate(found)])
     cells = np.concatenate([c for _, c in found])
-    top = np.argsort(-scores, kind="stable")[:k]
+    top = region[np.argsort(-scores[region], kind="stable")[:k]]
     etas, feasible = np.full(top.shape[0], np.nan), np.zeros(top.shape[0], dtype=bool)
     for i, fp in enumerate(face_plans):
         mine = np.flatnonzero(owner[top] == i)
@@ -154,6 +160,6 @@ def scored_plans(
         return plans, used, reason
     plans = [fp.scored(cells) for fp, cells in zip(setup.faces, score_cells(setup, used), strict=True)]
     lap("score")
-    plans = rerank(plans, opts.rerank, setup.cloud.noise, opts.params)
+    plans = rerank(plans, opts.rerank, setup.cloud.noise, opts.params, opts.threshold)
     lap("rerank")
     return plans, used, None

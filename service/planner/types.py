@@ -50,7 +50,7 @@ class PlanOptions:
         scorer: ``network`` (fast) or ``socp`` (exact, slow).
         heuristic: ``cells`` (cell centres) or ``random`` (random points of the region).
         certify: Solve the SOCP for every returned pose.
-        rerank: Solve the SOCP at the network's best ``rerank`` occupied cells and try their poses
+        rerank: Solve the SOCP at the network's best ``rerank`` cells of the region and try their poses
             first, in the order of their exact eta (0: the network's order alone).
         include_grid: Return every grid cell with its score.
         env_contacts: Environment point contacts, request frame.
