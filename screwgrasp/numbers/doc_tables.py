@@ -99,8 +99,8 @@ def _study_table(doc: Mapping[str, Any]) -> str:
 
 def _plan_cells(raw: Mapping[str, Any], bold: bool = False) -> str:
     """A row of docs/planner.md's latency table from ``bench plan --json``, between its outer pipes."""
-    order = ("validate", "condition", "box", "faces", "score", "region", "poses")
-    cells = " | ".join(f"{raw['stages_ms'][name]:.2f}" for name in order)
+    order = ("validate", "condition", "box", "faces", "score", "rerank", "region", "poses")
+    cells = " | ".join(f"{raw['stages_ms'].get(name, 0.0):.2f}" for name in order)
     mark = "**" if bold else ""
     return f"{raw['points']:,} | {mark}{raw['p50_ms']:.1f}{mark} | {mark}{raw['p99_ms']:.1f}{mark} | {cells}"
 

@@ -114,8 +114,9 @@ def _plan(runs: Sequence[CommandRun]) -> str:
     r = runs[0].raw
     stages = r["stages_ms"]
     return (
-        f"p50 {r['p50_ms']:.1f} ms, p99 {r['p99_ms']:.1f} ms (the filter {stages['condition']:.1f} ms and "
-        f"the robust box {stages['box']:.1f} ms, own stages); issue #10 asked 8 ms"
+        f"p50 {r['p50_ms']:.1f} ms, p99 {r['p99_ms']:.1f} ms (the filter {stages['condition']:.1f} ms, "
+        f"the robust box {stages['box']:.1f} ms and the exact re-rank of issue #12 {stages.get('rerank', 0.0):.1f} ms, "
+        "own stages); issue #10 asked 8 ms"
     )
 
 
