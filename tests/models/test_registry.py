@@ -25,28 +25,26 @@ from screwmetric.socp.fast import solve_batch
 from tests.models.numpy_net import numpy_scores
 
 
-def test_every_model_is_shipped_with_its_card():
-    assert {"v1", "v2", "v3"} <= set(available_models())
+def test_both_families_are_shipped_with_cards():
+    assert {"v1", "v2"} <= set(available_models())
     assert DEFAULT_MODEL in available_models()
-    for name in ("v1", "v2", "v3"):
+    for name in ("v1", "v2"):
         card = load_card(name)
         for key in ("families", "points", "seed", "epochs", "train_loss", "held_out_loss", "sha256"):
             assert key in card
         assert card["sha256"] == file_sha256(WEIGHTS_DIR / name / "model.safetensors")
     assert load_card("v1")["families"] == ["v1"]
     assert load_card("v2")["families"] == ["v1", "v2"]
-    assert load_card("v3")["families"] == ["v1", "v2", "v3"]
 
 
-@pytest.mark.parametrize("name", ["v1", "v2", "v3"])
+@pytest.mark.parametrize("name", ["v1", "v2"])
 def test_cards_state_the_envelope_of_their_families(name):
     card = load_card(name)
     assert card["envelope"] == training_envelope(card["families"]).to_dict()
     env = model_envelope(card)
     assert env == training_envelope(card["families"])
-    assert env.box_violations([0.1, 0.06, 0.2]) == []  # the pivot test's box is inside all three
-    # The domino box of issue #12 (12.7 mm jaw side, 45 mm tall) is outside v1 and v2, inside v3.
-    assert bool(env.box_violations([0.07, 0.0127, 0.045])) == (name != "v3")
+    assert env.box_violations([0.1, 0.06, 0.2]) == []  # the pivot test's box is inside both
+    assert env.box_violations([0.07, 0.0127, 0.045])  # the domino box of issue #12 is outside both
 
 
 def test_a_card_without_an_envelope_is_refused():
@@ -54,7 +52,7 @@ def test_a_card_without_an_envelope_is_refused():
         model_envelope({"name": "old"})
 
 
-@pytest.mark.parametrize("name", ["v1", "v2", "v3"])
+@pytest.mark.parametrize("name", ["v1", "v2"])
 def test_shipped_scores_are_the_weights_through_the_documented_equations(name):
     # The served module folds BatchNorm into the linear layers; the numpy reading of the equations
     # takes the safetensors file as it is on disk.
@@ -67,7 +65,7 @@ def test_shipped_scores_are_the_weights_through_the_documented_equations(name):
     np.testing.assert_allclose(model.score(x), expected, atol=1e-5)
 
 
-@pytest.mark.parametrize("name", ["v1", "v2", "v3"])
+@pytest.mark.parametrize("name", ["v1", "v2"])
 def test_shipped_weights_rank_a_pivot_grid_like_the_socp(name):
     # The paper's family: a 10 x 6 x 20 cm box pivoting about its bottom edge at x = +5 cm (table
     # contacts at the edge's ends), the screw along the edge in the direction that lifts the centre

@@ -149,7 +149,7 @@ def test_the_shipped_cards_are_read_and_the_default_is_the_registry_s():
     from screwgrasp.numbers.doc_tables import load_cards
 
     assert SHOWN == DEFAULT_MODEL
-    assert [card["name"] for card in load_cards()] == ["v1", "v2", "v3"]
+    assert [card["name"] for card in load_cards()] == ["v1", "v2"]
 
 
 def test_the_service_latency_table_marks_a_missed_target():
