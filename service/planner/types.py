@@ -21,10 +21,12 @@ Array = NDArray[np.float64]
 Scorer = Literal["network", "socp"]
 Heuristic = Literal["cells", "random"]
 CloudFilter = Literal["robust", "none"]
-#: Cells the exact re-rank solves by default: the smallest k measured (0, 4, 8, 16, 32) with which
-#: FGE@1 >= 0.9 on >= 95 % of the 400-trial protocol's trials and on >= 80 % of every object's,
-#: seeds 0 and 1 (issue #12); it costs about 4 ms a plan here (docs/planner.md).
-DEFAULT_RERANK = 32
+#: Cells the exact re-rank solves by default: none. With 32 (the smallest k measured meeting issue
+#: #12's FGE@1 bars on the 400-trial protocol, 98 % on seeds 0 and 1) the screw task's executed
+#: success fell from 19/20 and 18/20 to 15/20 and 15/20: its exact eta assumes parallel pads and
+#: favours a can's or a cup's flank, where the pads slip (docs/planner.md). Until the re-rank's
+#: SOCP takes the measured surface's normals, it is a request option.
+DEFAULT_RERANK = 0
 #: The most cells a plan may ask the re-rank to solve (a batch of 0.2 ms solves each).
 MAX_RERANK = 200
 Segment = Literal["none", "auto"]
