@@ -71,7 +71,7 @@ def measured(doc: Mapping[str, Any]) -> str:
 def status_plan(doc: Mapping[str, Any]) -> str:
     """The Status table's plan latency beside issue #10's 8 ms."""
     raw = runs_of(doc, "plan")[0].raw
-    p50, rerank = float(raw["p50_ms"]), float(raw["stages_ms"].get("rerank", 0.0))
+    p50, rerank = float(raw["p50_ms"]), float(raw.get("stages_ms", {}).get("rerank", 0.0))
     text = f"plan latency {p50:.1f} ms" + (f" ({rerank:.1f} ms of it the exact re-rank of #12)" if rerank else "")
     return text + (", within the 8 ms asked" if p50 <= 8 else ", not the 8 ms asked")
 

@@ -124,12 +124,19 @@ def test_the_400_trial_row_from_a_hand_written_output():
     raw = read_study(stdout, REPO)
     assert "records" not in raw["summary"] and "by_object" not in raw["summary"] and "groups" not in raw["report"]
     assert raw["report"]["overall"] == STUDY["report"]["overall"]
-    text = by_name(["study-400"])[0].result([CommandRun("screwgrasp sim run …", 47.6, raw)])
+    served = [
+        {"object": o, "scores": {"network": {"fge_at_1": {"fraction_ge_0_9": f}}}} for o, f in (("a", 0.9), ("b", 0.5))
+    ]
+    second = {**raw, "report": {**raw["report"], "objects": served}}
+    text = by_name(["study-400"])[0].result(
+        [CommandRun("screwgrasp sim run …", 47.6, raw), CommandRun("screwgrasp sim run … --seed 1", 50.0, second)]
+    )
     assert text.startswith("FGE@1 median 0.900, FGE@1 ≥ 0.9 on 50.0 % (random ranking 0.500 / 0.0 %, ")
     assert "centre grasp 0.700 / 25.0 %)" in text
     assert "FGE ≥ 0.9 on 317 of 400, but a random ranking's median is 0.94" in text
     assert "reaches FGE ≥ 0.9 on 326 of 400 (81.5 %; centre grasp 0.91 / 52.0 %;" in text
-    assert text.endswith("2 of 400 refused, 0 without FGE; 48 s")
+    assert "2 of 400 refused, 0 without FGE; 48 s; seed 0: FGE@1 ≥ 0.9 on 50.0 %, 0 of 0 objects" in text
+    assert text.endswith("seed 1: FGE@1 ≥ 0.9 on 50.0 %, 1 of 2 objects on ≥ 80 % of their trials")  # a 0.9, b 0.5
 
 
 def test_read_json_refuses_an_output_without_a_document():
