@@ -19,13 +19,12 @@ from safetensors import safe_open
 from safetensors.torch import load_file
 
 from models.envelope import TrainingEnvelope
+from models.names import DEFAULT_MODEL as DEFAULT_MODEL
 from models.network import MetricNet, NetworkConfig, fuse_for_inference
 from models.train import CARD_FILE, WEIGHTS_FILE, file_sha256
 from screwmetric.errors import ScrewGraspError
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
-#: The model the planner uses by default: trained on every screw family (docs/network.md).
-DEFAULT_MODEL = "v2"
 
 
 class ModelError(ScrewGraspError):

@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from models.names import DEFAULT_MODEL
 from screwmetric.errors import NotReadyError
 
 
@@ -28,7 +29,7 @@ def free_port() -> int:
 
 @contextmanager
 def local_service(
-    workdir: str | Path, *, model: str = "v2", grpc: bool = False, timeout_s: float = 120.0
+    workdir: str | Path, *, model: str = DEFAULT_MODEL, grpc: bool = False, timeout_s: float = 120.0
 ) -> Iterator[tuple[str, str | None]]:
     """Start ``screwgrasp serve`` on loopback and yield ``(http_url, grpc_target or None)``.
 

@@ -7,6 +7,8 @@ from pathlib import Path
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from models.names import DEFAULT_MODEL
+
 
 class ServiceSettings(BaseSettings):
     """Settings of ``screwgrasp serve`` (each one also ``SCREWGRASP_<NAME>`` in the environment).
@@ -34,7 +36,7 @@ class ServiceSettings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=1, le=65535)
     grpc_port: int = Field(50051, ge=0, le=65535)
-    model: str = "v2"
+    model: str = DEFAULT_MODEL
     api_token: SecretStr | None = None
     max_points: int = Field(1_000_000, ge=50)
     max_body_bytes: int = Field(64 * 1024 * 1024, ge=1024)

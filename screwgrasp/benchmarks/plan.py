@@ -8,6 +8,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from models.names import DEFAULT_MODEL
 from screwmetric.geometry.synthetic import sensor_scene
 from service.planner.pipeline import network_scorer, plan
 from service.planner.types import CloudFilter, PlanOptions
@@ -49,7 +50,7 @@ class PlanBenchmark:
 def run_plan_benchmark(
     points: int = 20000,
     runs: int = 50,
-    model: str = "v2",
+    model: str = DEFAULT_MODEL,
     *,
     noise: float = 0.001,
     outliers: float = 0.0,

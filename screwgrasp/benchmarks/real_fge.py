@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from models.names import DEFAULT_MODEL
 from screwmetric.geometry.cloud_io import load_cloud
 from screwmetric.geometry.pivot import pivot_task
 from service.planner.fge import fge_trial
@@ -20,7 +21,7 @@ from service.planner.types import PlanOptions
 REAL_CLOUDS = ("cheezit_cracker_box", "domino_sugar_box")
 
 
-def run_real_fge(folder: Path, k: int = 5, m: int = 50, model: str = "v2") -> list[dict[str, Any]]:
+def run_real_fge(folder: Path, k: int = 5, m: int = 50, model: str = DEFAULT_MODEL) -> list[dict[str, Any]]:
     """One row per cloud and edge: ``{"cloud", "edge", **fge_trial(...).to_dict()}``."""
     rows = []
     for name in REAL_CLOUDS:

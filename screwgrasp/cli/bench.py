@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from models.names import DEFAULT_MODEL
 from screwgrasp.cli.output import print_fields, print_json, progress_bar
 
 bench_app = typer.Typer(help="Benchmarks that print measured numbers.", no_args_is_help=True)
@@ -32,7 +33,7 @@ def bench_socp(
 @bench_app.command("network")
 def bench_network(
     pairs: Annotated[int, typer.Option("--pairs", min=1, help="Contact pairs per call.")] = 1000,
-    model: Annotated[str, typer.Option("--model", help="Shipped model name.")] = "v2",
+    model: Annotated[str, typer.Option("--model", help="Shipped model name.")] = DEFAULT_MODEL,
     repeats: Annotated[int, typer.Option("--repeats", min=10, help="Timed calls.")] = 300,
     threads: Annotated[int | None, typer.Option("--threads", min=1, help="torch intra-op threads.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
@@ -57,7 +58,7 @@ def bench_network(
 def bench_plan(
     points: Annotated[int, typer.Option("--points", min=100, help="Cloud size.")] = 20000,
     runs: Annotated[int, typer.Option("--runs", min=50, help="Timed runs (at least 50).")] = 50,
-    model: Annotated[str, typer.Option("--model", help="Shipped model name.")] = "v2",
+    model: Annotated[str, typer.Option("--model", help="Shipped model name.")] = DEFAULT_MODEL,
     noise: Annotated[float, typer.Option("--noise", min=0.0, help="Gaussian noise on the points, metres.")] = 0.001,
     outliers: Annotated[
         float, typer.Option("--outliers", min=0.0, max=1.0, help="Strays within 3 cm, fraction of the points.")

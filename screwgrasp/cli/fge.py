@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 
+from models.names import DEFAULT_MODEL
 from screwgrasp.cli.output import print_fields, print_json, reported_errors
 from screwgrasp.cli.plan import (
     AxisOpt,
@@ -40,7 +41,7 @@ def fge_eval(
     object_hint: HintOpt = None,
     grid_pitch: Annotated[float, typer.Option("--grid-pitch", help="Grid spacing, metres.")] = 0.01,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the random baseline.")] = 0,
-    model: Annotated[str, typer.Option("--model", help="Shipped network to evaluate.")] = "v2",
+    model: Annotated[str, typer.Option("--model", help="Shipped network to evaluate.")] = DEFAULT_MODEL,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
 ) -> None:
     """FGE and FGE@1 of one trial, with the random and centre baselines (DESIGN.md section 6)."""
@@ -79,7 +80,7 @@ def fge_run(
     out: Annotated[Path, typer.Option("--out", help="Output directory (results.jsonl, manifest.json).")],
     k: Annotated[int | None, typer.Option("--k", help="Network cells (default by source: 10 sim, 5 real).")] = None,
     m: Annotated[int | None, typer.Option("--m", help="SOCP cells (default by source: 100 sim, 50 real).")] = None,
-    model: Annotated[str, typer.Option("--model", help="Shipped network to evaluate.")] = "v2",
+    model: Annotated[str, typer.Option("--model", help="Shipped network to evaluate.")] = DEFAULT_MODEL,
     rerank: Annotated[
         int | None, typer.Option("--rerank", min=0, help="Exact re-rank cells for every trial (default: the trial's).")
     ] = None,

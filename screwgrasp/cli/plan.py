@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from models.names import DEFAULT_MODEL
 from screwgrasp.cli.output import print_json, reported_errors
 
 if TYPE_CHECKING:
@@ -111,7 +112,7 @@ def plan(
         str | None,
         typer.Option("--gripper", help="Gripper fields over the Panda hand's, as JSON: '{\"max_opening\": 0.085}'."),
     ] = None,
-    model: Annotated[str, typer.Option("--model", help="Shipped network for the network scorer.")] = "v2",
+    model: Annotated[str, typer.Option("--model", help="Shipped network for the network scorer.")] = DEFAULT_MODEL,
     as_json: Annotated[bool, typer.Option("--json", help="Print exactly the HTTP response body.")] = False,
     rerun: Annotated[Path | None, typer.Option("--rerun", help="Write a Rerun recording (.rrd).")] = None,
 ) -> None:

@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from models.names import DEFAULT_MODEL
 from screwgrasp.numbers.entries import PAPER_ROBOT, percent, span
 from screwgrasp.numbers.exact_tables import rerank_table
 from screwgrasp.numbers.measurement import runs_of
@@ -22,8 +23,6 @@ from screwgrasp.numbers.measurement import runs_of
 Renderer = Callable[[Mapping[str, Any]], str]
 #: The shipped weights' directory (one folder per model, each with its ``card.json``).
 WEIGHTS = Path(__file__).resolve().parents[2] / "models" / "weights"
-#: ``models.registry.DEFAULT_MODEL`` (a test holds them equal; importing it would load torch).
-DEFAULT_MODEL = "v2"
 OPTIMISERS = {"sgd": "SGD", "adam": "Adam"}
 
 

@@ -22,6 +22,7 @@ from typing import Any
 import orjson
 
 from models.jobs import check_manifest, dask_client
+from models.names import DEFAULT_MODEL
 from screwmetric.errors import InvalidInputError, ScrewGraspError
 from service.worker.tasks import evaluate_trial, warm_worker
 from service.worker.trial import list_trials, parse_trial
@@ -162,7 +163,7 @@ def run_batch(
     *,
     k: int | None = None,
     m: int | None = None,
-    model: str = "v2",
+    model: str = DEFAULT_MODEL,
     rerank: int | None = None,
     scheduler: str | None = None,
     workers: int | None = None,

@@ -16,6 +16,7 @@ import threading
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
+from models.names import DEFAULT_MODEL
 from screwmetric.errors import InvalidInputError
 from service.schemas import EvaluationRequest
 from service.worker.convert import trial_to_domain
@@ -45,7 +46,7 @@ class EvaluationQueue:
         self,
         store: EvaluationStore,
         *,
-        model: str = "v2",
+        model: str = DEFAULT_MODEL,
         scheduler: str | None = None,
         threads: int = 1,
         retries: int = 3,

@@ -14,6 +14,7 @@ import time
 from dataclasses import replace
 from typing import Any
 
+from models.names import DEFAULT_MODEL
 from screwmetric.errors import ScrewGraspError
 from service.planner.fge import fge_trial
 from service.planner.pipeline import network_scorer
@@ -25,7 +26,7 @@ RANDOM_DRAWS = 1000
 
 
 def evaluate_trial(
-    text: str | bytes, k: int | None = None, m: int | None = None, model: str = "v2", rerank: int | None = None
+    text: str | bytes, k: int | None = None, m: int | None = None, model: str = DEFAULT_MODEL, rerank: int | None = None
 ) -> dict[str, Any]:
     """FGE of one trial document, as a result row.
 
@@ -80,7 +81,7 @@ def evaluate_trial(
     return row
 
 
-def warm_worker(model: str = "v2") -> str:
+def warm_worker(model: str = DEFAULT_MODEL) -> str:
     """Load (and checksum) the network on this worker before its first trial; returns the worker's name."""
     network_scorer(model)
     return f"{socket.gethostname()}:{os.getpid()}"

@@ -80,3 +80,16 @@ def test_the_wire_defaults_are_the_planner_s():
 
     _, options = plan_params_to_domain(PlanParams(screw={"axis": [1, 0, 0], "point": [0, 0, 0]}))
     assert options == dataclasses.replace(PlanOptions(), env_contacts=())
+
+
+def test_every_default_model_is_the_registry_s():
+    """One name for the default network: the CLI, the settings and the FGE worker take models.names'."""
+    from models.registry import DEFAULT_MODEL
+    from screwgrasp.cli.fge import fge_run
+    from service.settings import ServiceSettings
+    from service.worker.batch import run_batch
+
+    assert inspect.signature(plan_command).parameters["model"].default == DEFAULT_MODEL
+    assert inspect.signature(fge_run).parameters["model"].default == DEFAULT_MODEL
+    assert inspect.signature(run_batch).parameters["model"].default == DEFAULT_MODEL
+    assert ServiceSettings().model == DEFAULT_MODEL

@@ -1,0 +1,4 @@
+"""The name of the shipped model the planner loads by default (no torch import: the CLI's options use it)."""
+
+#: The model the planner uses by default: trained on every screw family (docs/network.md).
+DEFAULT_MODEL = "v2"
