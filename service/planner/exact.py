@@ -95,17 +95,16 @@ def rerank(
     cells = np.concatenate([c for _, c in found])
     top = region[np.argsort(-scores[region], kind="stable")[:k]]
     etas, feasible = np.full(top.shape[0], np.nan), np.zeros(top.shape[0], dtype=bool)
-    for i, fp in enumerate(face_plans):
-        mine = np.flatnonzero(owner[top] == i)
+    per_pair = [np.flatnonzero(owner[top] == i) for i in range(len(face_plans))]  # each pair's share of top
+    for fp, mine in zip(face_plans, per_pair, strict=True):
         if mine.size:
             etas[mine], feasible[mine], _ = cell_etas(fp, cells[top[mine]], noise, params)
     norm = np.full(top.shape[0], INFEASIBLE_PRIORITY)
     if feasible.any():
         norm[feasible] = RERANKED_PRIORITY + min_max(np.round(etas[feasible], ETA_DIGITS), ETA_TIE)
     out = []
-    for i, fp in enumerate(face_plans):
+    for fp, mine in zip(face_plans, per_pair, strict=True):
         priority, cell_eta = fp.scores.copy(), np.full(fp.scores.shape, np.nan)
-        mine = np.flatnonzero(owner[top] == i)
         ci, cj = cells[top[mine]].T
         priority[ci, cj] = norm[mine]
         cell_eta[ci, cj] = np.where(feasible[mine], etas[mine], np.nan)
