@@ -9,6 +9,10 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from models.names import DEFAULT_MODEL
 
+#: torch intra-op threads per service process: one, so that concurrent requests (and workers) do not
+#: oversubscribe the cores; ``bench plan`` times the planner with the same.
+DEFAULT_TORCH_THREADS = 1
+
 
 class ServiceSettings(BaseSettings):
     """Settings of ``screwgrasp serve`` (each one also ``SCREWGRASP_<NAME>`` in the environment).
@@ -42,7 +46,7 @@ class ServiceSettings(BaseSettings):
     max_body_bytes: int = Field(64 * 1024 * 1024, ge=1024)
     request_timeout_s: float = Field(30.0, gt=0)
     cors_origins: list[str] = Field(default_factory=list)
-    torch_threads: int = Field(1, ge=1)
+    torch_threads: int = Field(DEFAULT_TORCH_THREADS, ge=1)
     dask_scheduler: str | None = None
     evaluations_db: Path = Path("screwgrasp-evaluations.sqlite3")
     evaluation_threads: int = Field(1, ge=1, le=16)

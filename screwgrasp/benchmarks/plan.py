@@ -12,6 +12,7 @@ from models.names import DEFAULT_MODEL
 from screwmetric.geometry.synthetic import sensor_scene
 from service.planner.pipeline import network_scorer, plan
 from service.planner.types import CloudFilter, PlanOptions
+from service.settings import DEFAULT_TORCH_THREADS
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,7 @@ class PlanBenchmark:
         rerank: The plan's ``rerank``.
         runs: Timed runs (after 5 warm-up runs).
         model: Network used.
+        threads: torch intra-op threads (the service's default unless asked otherwise).
         p50_ms: Median wall time of one ``plan`` call, ms.
         p99_ms: 99th percentile, ms.
         stages_ms: Median of each stage, ms.
@@ -38,6 +40,7 @@ class PlanBenchmark:
     rerank: int
     runs: int
     model: str
+    threads: int
     p50_ms: float
     p99_ms: float
     stages_ms: dict[str, float]
@@ -56,26 +59,35 @@ def run_plan_benchmark(
     outliers: float = 0.0,
     cloud_filter: str = "robust",
     rerank: int | None = None,
+    threads: int = DEFAULT_TORCH_THREADS,
 ) -> PlanBenchmark:
     """Time ``plan`` (network scorer, pivot with table contacts) on a 16 x 6 x 21 cm box.
 
     The cloud is :func:`~screwmetric.geometry.synthetic.sensor_scene`'s: ``points`` on the seen
     faces with ``noise``, plus ``outliers`` x ``points`` strays. ``rerank``: the plan option
-    (``None``: its default).
+    (``None``: its default). ``threads``: torch's intra-op threads while timing (the service
+    runs with :data:`~service.settings.DEFAULT_TORCH_THREADS`); restored afterwards.
     """
+    import torch
+
     scene = sensor_scene(extents=(0.16, 0.06, 0.21), n=points, noise=noise, outliers=outliers)
     scorer = network_scorer(model)
     options = PlanOptions(env_contacts=scene.truth.env, cloud_filter=cast(CloudFilter, cloud_filter))
     if rerank is not None:
         options = replace(options, rerank=rerank)
-    for _ in range(5):
-        plan(scene.points, scene.truth.screw, options, scorer=scorer)
-    totals, stages = [], []
-    for _ in range(runs):
-        start = time.perf_counter()
-        result = plan(scene.points, scene.truth.screw, options, scorer=scorer)
-        totals.append((time.perf_counter() - start) * 1e3)
-        stages.append(result.timing_ms)
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        for _ in range(5):
+            plan(scene.points, scene.truth.screw, options, scorer=scorer)
+        totals, stages = [], []
+        for _ in range(runs):
+            start = time.perf_counter()
+            result = plan(scene.points, scene.truth.screw, options, scorer=scorer)
+            totals.append((time.perf_counter() - start) * 1e3)
+            stages.append(result.timing_ms)
+    finally:
+        torch.set_num_threads(previous)
     keys = [k for k in stages[0] if k != "total"]
     return PlanBenchmark(
         points=points,
@@ -85,6 +97,7 @@ def run_plan_benchmark(
         rerank=options.rerank,
         runs=runs,
         model=model,
+        threads=threads,
         p50_ms=float(np.median(totals)),
         p99_ms=float(np.percentile(totals, 99)),
         stages_ms={k: float(np.median([s[k] for s in stages])) for k in keys},

@@ -9,6 +9,7 @@ import typer
 
 from models.names import DEFAULT_MODEL
 from screwgrasp.cli.output import print_fields, print_json, progress_bar
+from service.settings import DEFAULT_TORCH_THREADS
 
 bench_app = typer.Typer(help="Benchmarks that print measured numbers.", no_args_is_help=True)
 
@@ -67,6 +68,9 @@ def bench_plan(
     rerank: Annotated[
         int | None, typer.Option("--rerank", min=0, help="Cells the exact re-rank solves (default: the plan's).")
     ] = None,
+    threads: Annotated[
+        int, typer.Option("--threads", min=1, help="torch intra-op threads (default: the service's).")
+    ] = DEFAULT_TORCH_THREADS,
     as_json: Annotated[bool, typer.Option("--json", help="Print the numbers as JSON.")] = False,
 ) -> None:
     """Time the in-process planner on a synthetic box of N points (p50, p99, stage medians)."""
@@ -82,6 +86,7 @@ def bench_plan(
             outliers=outliers,
             cloud_filter=cloud_filter,
             rerank=rerank,
+            threads=threads,
         )
     if as_json:
         print_json(result.to_dict())

@@ -60,7 +60,8 @@ def validate_points(points: ArrayLike, *, min_points: int = 1, field: str = "poi
         raise InvalidPointsError(f"{field} must have shape (N, 3), got {pts.shape}", field=field)
     if pts.shape[0] < min_points:
         raise TooFewPointsError(f"{field} has {pts.shape[0]} points; at least {min_points} are needed", field=field)
-    if not np.isfinite(pts).all():
+    # A finite sum means every value is finite (one pass, no mask); an overflowing sum is checked value by value.
+    if not np.isfinite(pts.sum()) and not np.isfinite(pts).all():
         bad = int(np.flatnonzero(~np.isfinite(pts).all(axis=1))[0])
         raise InvalidPointsError(
             f"{field} has NaN or Inf coordinates (first at row {bad}); drop invalid depth pixels before sending",
@@ -87,13 +88,13 @@ def take_rows(points: Points, rows: NDArray[np.integer[Any]] | NDArray[np.bool_]
 
 
 #: At most this many points (a fixed stride through the cloud) enter the principal axes.
-_AXES_SAMPLE = 4096
+_AXES_SAMPLE = 2048
 
 
 def principal_thickness(points: Points) -> NDArray[np.float64]:
     """Extent of the cloud along its principal axes, largest first.
 
-    The axes and the extents come from at most 4096 points taken at a fixed stride (a cloud that
+    The axes and the extents come from at most 2048 points taken at a fixed stride (a cloud that
     spans a volume does so in any such sample of it; the degeneracy test is a ratio of 1e-5).
 
     Args:
@@ -102,7 +103,7 @@ def principal_thickness(points: Points) -> NDArray[np.float64]:
     Returns:
         Shape (3,), metres: ``max - min`` of the projections on the covariance eigenvectors.
     """
-    sample = points[:: max(1, points.shape[0] // _AXES_SAMPLE)]
+    sample = points[:: -(-points.shape[0] // _AXES_SAMPLE)]  # a stride of ceil(N / sample)
     centred = sample - sample.mean(axis=0)
     _, vecs = np.linalg.eigh(centred.T @ centred)
     proj = np.ascontiguousarray(vecs[:, ::-1].T) @ sample.T  # (3, n): one contiguous row per axis

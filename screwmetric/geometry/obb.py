@@ -33,6 +33,7 @@ from screwmetric.errors import DegenerateCloudError, InvalidInputError
 from screwmetric.geometry.cloud import check_spans_volume, validate_points
 from screwmetric.geometry.rectangle import min_area_rectangle, robust_footprint_axes
 from screwmetric.geometry.se3 import make_transform
+from screwmetric.geometry.vectors import cross
 
 Vector = NDArray[np.float64]
 BoxMethod = Literal["gravity", "minimal", "pca"]
@@ -99,7 +100,7 @@ def orthonormal_complement(axis: Vector) -> tuple[Vector, Vector]:
     seed = np.eye(3)[int(np.argmin(np.abs(axis)))]
     u = seed - (seed @ axis) * axis
     u /= np.linalg.norm(u)
-    return u, np.cross(axis, u)
+    return u, cross(axis, u)
 
 
 def _unit_up(up: ArrayLike) -> Vector:
@@ -140,7 +141,7 @@ def gravity_aligned_box(points: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> O
     heights = pts @ z
     rect = min_area_rectangle(np.stack([pts @ u, pts @ v], axis=1))
     ax0 = rect.axes[0, 0] * u + rect.axes[0, 1] * v
-    ax1 = np.cross(z, ax0)
+    ax1 = cross(z, ax0)
     h_lo, h_hi = float(heights.min()), float(heights.max())
     center = rect.center[0] * u + rect.center[1] * v + 0.5 * (h_lo + h_hi) * z
     return OrientedBox(center, np.stack([ax0, ax1, z], axis=1), np.array([*rect.extents, h_hi - h_lo]))
@@ -279,7 +280,7 @@ def _robust_gravity_axes(points: NDArray[np.float64], up: ArrayLike) -> NDArray[
     u, v = orthonormal_complement(z)
     sides = robust_footprint_axes(np.stack([points @ u, points @ v]).T)  # (N, 2), by column
     ax0 = sides[0, 0] * u + sides[0, 1] * v
-    return np.stack([ax0, np.cross(z, ax0), z], axis=1)
+    return np.stack([ax0, cross(z, ax0), z], axis=1)
 
 
 def fit_box(
@@ -369,7 +370,7 @@ def object_frame(box: OrientedBox, up: ArrayLike = (0.0, 0.0, 1.0), contact_axis
     j = horizontal[contact_axis]
     i = horizontal[1 - contact_axis]
     y = box.rotation[:, j]
-    x = np.cross(y, z)
+    x = cross(y, z)
     rot = np.stack([x, y, z], axis=1)
     extents = np.array([box.extents[i], box.extents[j], box.extents[k]])
     return OrientedBox(box.center.copy(), rot, extents)

@@ -13,6 +13,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from screwmetric.geometry.vectors import cross
+
 Array = NDArray[np.float64]
 
 #: A point is an outlier when its neighbourhood holds fewer than this fraction of the median count.
@@ -238,9 +240,9 @@ def off_footprint(
         column = density.voxel_index // density.grid_shape[2]  # the voxel's (x, y) column, flat
         shape = density.grid_shape[:2]
     else:
-        u = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+        u = cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
         u /= np.linalg.norm(u)
-        v = np.cross(up, u)
+        v = cross(up, u)
         plane = np.stack([points @ u, points @ v]).T  # (N, 2), by column
         cells = np.floor((plane - plane.min(axis=0)) / FOOTPRINT_CELL).astype(np.int64) + 1
         shape = (int(cells[:, 0].max()) + 2, int(cells[:, 1].max()) + 2)

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from screwmetric.errors import InvalidScrewError, InvalidTransformError
+from screwmetric.geometry.vectors import cross
 
 #: Largest accepted deviation of ``||l||`` from 1 before ``l`` is refused.
 UNIT_TOLERANCE = 1e-3
@@ -129,12 +130,12 @@ def screw_from_axis_point(axis: ArrayLike, point: ArrayLike) -> Screw:
     """
     l_unit = normalize_direction(axis, field="axis")
     p = _as_vector3(point, "point")
-    return Screw(l_unit, np.cross(p, l_unit))
+    return Screw(l_unit, cross(p, l_unit))
 
 
 def closest_point_to_origin(screw: Screw) -> Vector:
     """Return the foot of the perpendicular from the origin to the line, ``l x m``, shape (3,)."""
-    return np.asarray(np.cross(screw.l, screw.m), dtype=np.float64)
+    return np.asarray(cross(screw.l, screw.m), dtype=np.float64)
 
 
 def screw_to_axis_point(screw: Screw) -> tuple[Vector, Vector]:
@@ -163,7 +164,7 @@ def transform_screw(transform: ArrayLike, screw: Screw) -> Screw:
         raise InvalidTransformError(f"transform must be 4x4, got shape {t.shape}", field="transform")
     rot, pos = t[:3, :3], t[:3, 3]
     l_a = rot @ screw.l
-    m_a = rot @ screw.m + np.cross(pos, l_a)
+    m_a = rot @ screw.m + cross(pos, l_a)
     return Screw(l_a, m_a)
 
 
@@ -178,4 +179,4 @@ def distance_point_to_screw(point: ArrayLike, screw: Screw) -> float:
         ``|| p x l - m ||`` (valid because ``||l|| = 1``).
     """
     p = np.asarray(point, dtype=np.float64)
-    return float(np.linalg.norm(np.cross(p, screw.l) - screw.m))
+    return float(np.linalg.norm(cross(p, screw.l) - screw.m))

@@ -17,6 +17,7 @@ from models.envelope import TrainingEnvelope
 from models.features import pair_features
 from models.registry import LoadedModel
 from screwmetric.geometry.screw import Screw
+from screwmetric.geometry.vectors import cross
 from screwmetric.socp.fast import solve_batch
 from screwmetric.socp.normalise import fill_infeasible
 from screwmetric.socp.problem import MetricParams
@@ -91,8 +92,8 @@ def envelope_violations(envelope: TrainingEnvelope, extents: Array, screw: Screw
     if reason is not None:
         out.append(reason)
     if env_points.shape[0]:
-        foot = np.cross(l, m)  # the axis' point nearest the origin (l a unit vector)
-        off_axis = np.linalg.norm(np.cross(env_points - foot, l), axis=1)
+        foot = cross(l, m)  # the axis' point nearest the origin (l a unit vector)
+        off_axis = np.linalg.norm(cross(env_points - foot, l), axis=1)
         above_bottom = np.abs(env_points[:, 2] + 0.5 * float(extents[2]))
         pivot_ends = (
             envelope.env_contacts == "pivot_edge_ends"
