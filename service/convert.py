@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,9 @@ from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
 from service.planner.types import GridCells, PlanOptions, PlanResult
 from service.schemas import (
+    INCLUDE_PARTS,
     CloudIn,
+    IncludePart,
     MetricRequest,
     MetricResponse,
     PlanParams,
@@ -105,7 +108,6 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
         heuristic=params.heuristic,
         certify=params.certify,
         rerank=params.rerank,
-        include_grid=params.include_grid,
         env_contacts=tuple(
             EnvContact((e.point[0], e.point[1], e.point[2]), (e.normal[0], e.normal[1], e.normal[2]))
             for e in params.env_contacts
@@ -114,12 +116,23 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
     return screw, options
 
 
+#: Decimals of the geometry a plan response carries: 1 micrometre for lengths, 1e-6 for unit vectors,
+#: rotations, quaternions and the normalised scores (a depth camera measures to a millimetre; the
+#: shortest repr of a rounded float is half as long as a full one, so ten poses fit in 8 KB).
+WIRE_DECIMALS = 6
+
+
+def _wire(values: Any) -> Any:
+    """An array (or number) of geometry as plain JSON numbers, rounded to :data:`WIRE_DECIMALS`."""
+    return np.round(np.asarray(values, dtype=np.float64), WIRE_DECIMALS).tolist()
+
+
 def _frame(matrix: np.ndarray) -> dict[str, list[float] | list[list[float]]]:
     pose = pose_from_matrix(matrix, validate=False)  # built by the planner as rigid transforms
     return {
-        "position": pose.position.tolist(),
-        "quaternion_xyzw": pose.quaternion_xyzw.tolist(),
-        "matrix": matrix.tolist(),
+        "position": _wire(pose.position),
+        "quaternion_xyzw": _wire(pose.quaternion_xyzw),
+        "matrix": _wire(matrix),
     }
 
 
@@ -140,33 +153,55 @@ def cloud_report_to_body(report: CloudReport) -> dict[str, Any]:
         "cloud_filter": report.cloud_filter,
         "segment": report.segment,
         "estimator": report.estimator,
-        "noise_m": None if report.noise is None else float(report.noise),
+        "noise_m": None if report.noise is None else _wire(report.noise),
         "support_plane": None
         if plane is None
         else {
-            "normal": np.asarray(plane.normal, dtype=np.float64).tolist(),
-            "offset": float(plane.offset),
+            "normal": _wire(plane.normal),
+            "offset": _wire(plane.offset),
             "points": int(plane.points),
         },
     }
 
 
 def _grid_to_body(grid: GridCells) -> list[dict[str, Any]]:
-    columns = zip(grid.faces.tolist(), grid.ci.tolist(), grid.cj.tolist(), grid.score.tolist(), strict=True)
+    columns = zip(grid.faces.tolist(), grid.ci.tolist(), grid.cj.tolist(), _wire(grid.score), strict=True)
     return [
         {"faces": faces, "ci": ci, "cj": cj, "score": score, "occupied": occupied, "center": center}
         for (faces, ci, cj, score), occupied, center in zip(
-            columns, grid.occupied.tolist(), grid.center.tolist(), strict=True
+            columns, grid.occupied.tolist(), _wire(grid.center), strict=True
         )
     ]
 
 
-def plan_result_to_body(result: PlanResult, frame_id: str, bbox_method: str = "gravity") -> dict[str, Any]:
+#: ``point_scores`` of a point that conditioning removed (scores are 0-1; JSON has no -inf).
+REMOVED_POINT_SCORE = -1.0
+
+
+def _region_to_body(result: PlanResult, with_points: bool) -> dict[str, Any]:
+    scores = result.region_scores
+    return {
+        "count": int(result.region_indices.shape[0]),
+        "score_min": _wire(scores.min()) if scores.size else 0.0,
+        "score_max": _wire(scores.max()) if scores.size else 0.0,
+        "centroid": _wire(result.region_centroid),
+        "indices": result.region_indices.tolist() if with_points else [],
+        "scores": _wire(scores) if with_points else [],
+    }
+
+
+def plan_result_to_body(
+    result: PlanResult, frame_id: str, bbox_method: str = "gravity", include: Iterable[IncludePart] = ()
+) -> dict[str, Any]:
     """The response body of a plan (DESIGN.md section 8) as plain JSON data, request frame.
 
     It has exactly the fields of :class:`~service.schemas.PlanResponse` (a test validates it) but is
-    built without pydantic, since it sits on the hot path of every request.
+    built without pydantic, since it sits on the hot path of every request. It is lean unless
+    ``include`` names the heavy parts: ``grid`` (every cell), ``region_points`` (the region's point
+    indices and scores) and ``point_scores`` (every received point's); left out, each is an empty
+    list, as gRPC sends an empty repeated field.
     """
+    parts = [part for part in INCLUDE_PARTS if part in set(include)]
     box = result.bounding_box
     poses = []
     for p in result.poses:
@@ -175,16 +210,16 @@ def plan_result_to_body(result: PlanResult, frame_id: str, bbox_method: str = "g
         poses.append(
             {
                 "rank": p.rank,
-                "score": p.score,
-                "position": pose.position.tolist(),
-                "quaternion_xyzw": pose.quaternion_xyzw.tolist(),
-                "matrix": p.matrix.tolist(),
-                "pregrasp_position": pre.position.tolist(),
-                "pregrasp_quaternion_xyzw": pre.quaternion_xyzw.tolist(),
-                "approach": p.approach.tolist(),
-                "closing": p.closing.tolist(),
-                "width": p.width,
-                "contacts": p.contacts.tolist(),
+                "score": _wire(p.score),
+                "position": _wire(pose.position),
+                "quaternion_xyzw": _wire(pose.quaternion_xyzw),
+                "matrix": _wire(p.matrix),
+                "pregrasp_position": _wire(pre.position),
+                "pregrasp_quaternion_xyzw": _wire(pre.quaternion_xyzw),
+                "approach": _wire(p.approach),
+                "closing": _wire(p.closing),
+                "width": _wire(p.width),
+                "contacts": _wire(p.contacts),
                 "approach_face": p.approach_face,
                 "faces": p.faces,
                 "certificate": None if p.certificate is None else _metric_body(p.certificate),
@@ -197,35 +232,41 @@ def plan_result_to_body(result: PlanResult, frame_id: str, bbox_method: str = "g
         "object_frame": _frame(result.object_frame),
         "bounding_box": {
             "method": bbox_method,
-            "center": box.center.tolist(),
-            "rotation": box.rotation.tolist(),
-            "extents": box.extents.tolist(),
+            "center": _wire(box.center),
+            "rotation": _wire(box.rotation),
+            "extents": _wire(box.extents),
         },
         "contact_faces": [
             {
                 "index": f.index,
-                "normal": f.frame.rotation[:, 1].tolist(),
-                "width": f.width,
+                "normal": _wire(f.frame.rotation[:, 1]),
+                "width": _wire(f.width),
                 "grid_shape": list(f.grid_shape),
                 "object_frame": _frame(f.frame.transform()),
             }
             for f in result.contact_faces
         ],
-        "grid": _grid_to_body(result.grid),
-        "region": {"indices": result.region_indices.tolist(), "scores": result.region_scores.tolist()},
+        "include": parts,
+        "grid": _grid_to_body(result.grid) if "grid" in parts else [],
+        "region": _region_to_body(result, "region_points" in parts),
+        "point_scores": _wire(np.where(np.isfinite(result.point_scores), result.point_scores, REMOVED_POINT_SCORE))
+        if "point_scores" in parts
+        else [],
         "cloud": cloud_report_to_body(result.cloud),
         "poses": poses,
         "gripper": result.gripper.to_dict(),
         "scorer": result.scorer,
         "scorer_reason": result.scorer_reason,
         "model": result.model,
-        "timing_ms": result.timing_ms,
+        "timing_ms": {stage: round(ms, 3) for stage, ms in result.timing_ms.items()},
     }
 
 
-def plan_result_to_wire(result: PlanResult, frame_id: str, bbox_method: str = "gravity") -> PlanResponse:
+def plan_result_to_wire(
+    result: PlanResult, frame_id: str, bbox_method: str = "gravity", include: Iterable[IncludePart] = ()
+) -> PlanResponse:
     """The response body as the validated :class:`~service.schemas.PlanResponse` model."""
-    return PlanResponse.model_validate(plan_result_to_body(result, frame_id, bbox_method))
+    return PlanResponse.model_validate(plan_result_to_body(result, frame_id, bbox_method, include))
 
 
 #: Conventions repeated in every plan response (DESIGN.md section 3).

@@ -6,7 +6,7 @@ These are the JSON bodies; domain types live in :mod:`screwmetric`. Unknown fiel
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -120,6 +120,12 @@ class GripperIn(WireModel):
     clearance: float = Field(0.005, gt=0)
 
 
+#: The heavy parts a plan response leaves out unless ``include`` names them.
+IncludePart = Literal["grid", "region_points", "point_scores"]
+#: Every part ``include`` can name, in the order the response lists them.
+INCLUDE_PARTS: tuple[IncludePart, ...] = ("grid", "region_points", "point_scores")
+
+
 class PlanParams(WireModel):
     """Plan parameters (everything of a plan request but the points)."""
 
@@ -153,16 +159,22 @@ class PlanParams(WireModel):
         description="Solve the exact SOCP at the network's best rerank cells of the region and try their poses first, "
         "in the order of their eta (0: the network's order alone).",
     )
-    include_grid: bool = False
+    include: list[IncludePart] = Field(
+        default_factory=list,
+        description="Heavy parts of the response to add (the default answer is lean): grid (every cell of every "
+        "face pair), region_points (the region's point indices and scores), point_scores (every received point's "
+        "score).",
+    )
     env_contacts: list[EnvContactIn] = Field(default_factory=list, description="Environment contacts, request frame.")
     gripper: GripperIn = Field(default_factory=GripperIn)
 
 
-def plan_option_names(kind: Literal["scalar", "vector"]) -> frozenset[str]:
+def plan_option_names(kind: Literal["scalar", "vector", "list"]) -> frozenset[str]:
     """The plan parameters of one kind, read off :class:`PlanParams`'s schema (the one definition).
 
     ``scalar``: one string, number or boolean (a query parameter as it is); ``vector``: three
-    numbers (``x,y,z`` in a query). The rest (``screw``, ``env_contacts``, ``gripper``) are objects.
+    numbers (``x,y,z`` in a query); ``list``: a list of names (``a,b`` in a query). The rest
+    (``screw``, ``env_contacts``, ``gripper``) are objects.
     """
     scalar_types = ("string", "number", "integer", "boolean")
     names = set()
@@ -170,7 +182,8 @@ def plan_option_names(kind: Literal["scalar", "vector"]) -> frozenset[str]:
         options = prop.get("anyOf", [prop])
         scalar = any(o.get("type") in scalar_types for o in options)
         vector = any(o.get("type") == "array" and o.get("items", {}).get("type") == "number" for o in options)
-        if (kind == "scalar" and scalar) or (kind == "vector" and vector):
+        listed = any(o.get("type") == "array" and o.get("items", {}).get("type") == "string" for o in options)
+        if (kind == "scalar" and scalar) or (kind == "vector" and vector) or (kind == "list" and listed):
             names.add(name)
     return frozenset(names)
 
@@ -220,10 +233,16 @@ class GridCellOut(WireModel):
 
 
 class RegionOut(WireModel):
-    """The ideal grasping region: indices into the request's points and their scores."""
+    """The ideal grasping region: a summary, and its points when ``include`` has ``region_points``."""
 
-    indices: list[int]
-    scores: list[float]
+    count: int = Field(description="Points in the region.")
+    score_min: float = Field(description="Lowest score of a region point (normalised, 0-1).")
+    score_max: float = Field(description="Highest score of a region point (normalised, 0-1).")
+    centroid: Vec3 = Field(description="Mean of the region's points, request frame, metres.")
+    indices: list[int] = Field(
+        default_factory=list, description="Indices into the request's points (empty unless include has region_points)."
+    )
+    scores: list[float] = Field(default_factory=list, description="Their scores (as indices).")
 
 
 class PoseOut(WireModel):
@@ -280,8 +299,13 @@ class PlanResponse(WireModel):
     object_frame: PoseFrameOut
     bounding_box: BoundingBoxOut
     contact_faces: list[ContactFacesOut]
-    grid: list[GridCellOut]
+    include: list[IncludePart] = Field(description="The heavy parts this response holds (the request's include).")
+    grid: list[GridCellOut] = Field(description="Every cell of every face pair (empty unless include has grid).")
     region: RegionOut
+    point_scores: list[float] = Field(
+        description="Every received point's score, its best cell's (normalised, 0-1), -1 where conditioning removed "
+        "the point (empty unless include has point_scores)."
+    )
     cloud: CloudReportOut
     poses: list[PoseOut]
     gripper: dict[str, float | str]
@@ -295,99 +319,9 @@ class PlanResponse(WireModel):
     timing_ms: dict[str, float]
 
 
-# --- Trials and evaluations (the FGE worker, DESIGN.md section 6) ---------------------------------
-
-TrialId = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")]
-
-
 class CloudIn(WireModel):
     """A cloud packed as little-endian float32 x, y, z triples, base64-encoded (12 bytes a point)."""
 
     encoding: Literal["float32-le-base64"] = "float32-le-base64"
     count: int = Field(ge=0, description="Number of points (the decoded length is 12 * count bytes).")
     data: str = Field(description="base64 of the packed float32 triples, metres, in the trial's frame.")
-
-
-class TrialIn(WireModel):
-    """One trial for the FGE worker: a cloud, its task screw and what the harness saw (docs/fge.md).
-
-    Written by the harness (through ``screwgrasp_client.trials``) or by hand, one JSON file per trial.
-    """
-
-    format: Literal["screwgrasp.trial"] = "screwgrasp.trial"
-    version: Literal[1] = 1
-    trial_id: TrialId
-    object: str = Field("unknown", description="Object name (the report groups by it).")
-    task: str = Field("unknown", description="Task name, e.g. pivot, pour, screw, random.")
-    seed: int = Field(0, description="Seed of the trial (the random baseline's draws use it).")
-    source: Literal["simulated", "real"] = Field(
-        "simulated", description="Sets the default k and m: 10 and 100 simulated, 5 and 50 real."
-    )
-    cloud: CloudIn
-    plan: PlanParams = Field(description="The plan request's parameters: frame, screw, up, environment contacts.")
-    response: dict[str, Any] | None = Field(None, description="The service's plan response, when the trial has one.")
-    meta: dict[str, Any] = Field(default_factory=dict, description="Anything else (the harness's outcome).")
-
-
-class EvaluationRequest(WireModel):
-    """``POST /v1/evaluations``: a trial and the FGE's k and m (the trial's source sets the defaults)."""
-
-    trial: TrialIn
-    k: int | None = Field(None, ge=1, le=1000, description="Network cells compared.")
-    m: int | None = Field(None, ge=2, le=10000, description="SOCP cells compared (m > k).")
-
-
-_FGE_DOC = "Best normalised SOCP eta among the ranking's top k, in [0, 1]; null when every pair is infeasible."
-_FGE_AT_1_DOC = "Normalised SOCP eta of the ranking's top cell over all occupied cells, in [0, 1]."
-
-
-class BaselineOut(WireModel):
-    """FGE and FGE@1 of a baseline ranking."""
-
-    fge: float | None = Field(description=_FGE_DOC)
-    fge_at_1: float | None = Field(description=_FGE_AT_1_DOC)
-
-
-class FgeOut(WireModel):
-    """FGE of one trial (``screwgrasp fge eval --json``); etas within 1e-8 N m of each other are ties."""
-
-    fge: float | None = Field(description=_FGE_DOC.replace("ranking's", "network's"))
-    fge_at_1: float | None = Field(description=_FGE_AT_1_DOC.replace("ranking's", "network's"))
-    k: int = Field(description="Network cells compared.")
-    m: int = Field(description="SOCP cells compared.")
-    occupied_cells: int = Field(description="Occupied cells on all candidate face pairs.")
-    infeasible_cells: int = Field(description="Occupied cells the SOCP finds infeasible.")
-    eta_best_network: float | None = Field(description="SOCP eta of the network's top cell, N m; null when infeasible.")
-    eta_best_socp: float | None = Field(description="Best SOCP eta over the occupied cells, N m.")
-    baselines: dict[str, BaselineOut] = Field(
-        description="random (mean over draws) and centre (nearest the box centre)."
-    )
-    scorer: str = Field("network", description="network, or socp where the trial lay outside its training envelope.")
-    box_extents: Vec3 | None = Field(
-        None, description="The plan's box sides (long horizontal, short horizontal, up), metres."
-    )
-
-
-class ErrorOut(WireModel):
-    """The ``error`` of DESIGN.md section 9."""
-
-    code: str
-    message: str
-    field: str | None = None
-
-
-class EvaluationOut(WireModel):
-    """``GET /v1/evaluations/{id}``: where an evaluation stands, and its FGE once done."""
-
-    id: str
-    status: Literal["queued", "running", "done", "failed"]
-    trial_id: str
-    object: str
-    task: str
-    k: int
-    m: int
-    backend: str = Field(description="'dask tcp://…' or 'in-process'.")
-    submitted_at: float = Field(description="Unix time, seconds.")
-    finished_at: float | None = None
-    result: FgeOut | None = None
-    error: ErrorOut | None = None

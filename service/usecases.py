@@ -58,7 +58,7 @@ def plan_body(
     screw, options = plan_params_to_domain(params)
     scorer = ready.scorer if options.scorer == "network" else None
     result = plan(points, screw, options, scorer=scorer, deadline=deadline)
-    return plan_result_to_body(result, params.frame_id, params.bbox_method), result.timing_ms
+    return plan_result_to_body(result, params.frame_id, params.bbox_method, params.include), result.timing_ms
 
 
 def metric_body(request: MetricRequest) -> dict[str, Any]:

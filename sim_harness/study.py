@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -86,6 +86,7 @@ class PlanClient(Protocol):
         env_contacts: Any = None,
         max_poses: int | None = None,
         threshold: float | None = None,
+        include: Sequence[str] | None = None,
     ) -> PlanResult:
         """Plan grasps of a cloud for a task screw."""
         ...
@@ -208,6 +209,8 @@ class Study:
             screw_axis=task.axis,
             screw_point=task.point,
             env_contacts=task.env_contacts,
+            # the recording colours the cloud by the region's scores; the study needs only the poses
+            include=["region_points"] if self.recording is not None else None,
             **options,
         )
         return plan, (time.perf_counter() - start) * 1e3

@@ -67,6 +67,8 @@ def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
             options[key] = _vec(options[key], 3, key)
     if options.get("gripper") is not None:
         options["gripper"] = dict(options["gripper"])
+    if options.get("include") is not None:
+        options["include"] = [str(part) for part in options["include"]]
     return {"screw": screw, "env_contacts": env, **{k: v for k, v in options.items() if v is not None}}
 
 
@@ -83,6 +85,8 @@ def plan_query(fields: dict[str, Any]) -> list[tuple[str, str]]:
             params.append((key, "true" if value else "false"))
         elif isinstance(value, dict):  # the gripper: a JSON object
             params.append((key, pydantic_core.to_json(value).decode()))
+        elif isinstance(value, list):  # include: names separated by commas
+            params.append((key, ",".join(value)))
         else:
             params.append((key, str(value)))
     return params
@@ -238,7 +242,7 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         scorer: str | None = None,
         heuristic: str | None = None,
         bbox_method: str | None = None,
-        include_grid: bool | None = None,
+        include: Sequence[str] | None = None,
         gripper: Mapping[str, Any] | None = None,
     ) -> PlanResult:
         """Plan grasps of one object's cloud (N, 3) for a task screw (axis + point, or l + m).
@@ -249,6 +253,9 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         ``gripper`` overrides fields of the default Franka Panda hand (``{"max_opening": 0.085}``).
         ``rerank``: how many of the network's best cells the service solves by the exact SOCP and
         tries first (each pose of them carries :attr:`Pose.eta`).
+        ``include`` names the heavy parts of the answer to add (it is lean by default): ``grid``
+        (every cell), ``region_points`` (:attr:`PlanResult.region_indices` and
+        :attr:`PlanResult.region_scores`), ``point_scores`` (:attr:`PlanResult.point_scores`).
         Options left ``None`` take the service's defaults.
         """
         options = {k: v for k, v in locals().items() if k not in ("self", "points")}

@@ -187,8 +187,15 @@ class PlanResult:
     Attributes:
         frame_id: The request frame's name.
         poses: Ranked poses, best first.
-        region_indices: Indices of the request's points in the ideal grasping region.
-        region_scores: Their scores.
+        region_count: Points in the ideal grasping region.
+        region_score_range: The lowest and highest score of a region point (normalised, 0-1).
+        region_centroid: The mean of the region's points, shape (3,), metres.
+        region_indices: Indices of the request's points in the region (empty unless the plan's
+            ``include`` had ``region_points``).
+        region_scores: Their scores (as ``region_indices``).
+        point_scores: Every received point's score, -1 where the service's conditioning removed it
+            (empty unless ``include`` had ``point_scores``).
+        include: The heavy parts the answer holds (``grid``, ``region_points``, ``point_scores``).
         box_center: Bounding-box centre, shape (3,).
         box_rotation: Box axes as columns, shape (3, 3).
         box_extents: Box sizes, shape (3,).
@@ -204,8 +211,13 @@ class PlanResult:
 
     frame_id: str
     poses: list[Pose]
+    region_count: int
+    region_score_range: tuple[float, float]
+    region_centroid: Array
     region_indices: NDArray[np.int64]
     region_scores: Array
+    point_scores: Array
+    include: tuple[str, ...]
     box_center: Array
     box_rotation: Array
     box_extents: Array
@@ -220,12 +232,17 @@ class PlanResult:
     @classmethod
     def from_json(cls, body: dict[str, Any]) -> PlanResult:
         """Parse the response body of ``POST /v1/plan``."""
-        box = body["bounding_box"]
+        box, region = body["bounding_box"], body["region"]
         return cls(
             frame_id=body["frame_id"],
             poses=[Pose.from_json(p) for p in body["poses"]],
-            region_indices=np.asarray(body["region"]["indices"], dtype=np.int64),
-            region_scores=np.asarray(body["region"]["scores"], dtype=np.float64),
+            region_count=int(region["count"]),
+            region_score_range=(float(region["score_min"]), float(region["score_max"])),
+            region_centroid=np.asarray(region["centroid"], dtype=np.float64),
+            region_indices=np.asarray(region["indices"], dtype=np.int64),
+            region_scores=np.asarray(region["scores"], dtype=np.float64),
+            point_scores=np.asarray(body["point_scores"], dtype=np.float64),
+            include=tuple(body["include"]),
             box_center=np.asarray(box["center"], dtype=np.float64),
             box_rotation=np.asarray(box["rotation"], dtype=np.float64),
             box_extents=np.asarray(box["extents"], dtype=np.float64),

@@ -7,11 +7,14 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any, cast
 
 import numpy as np
+import orjson
 
 from models.names import DEFAULT_MODEL
 from screwmetric.geometry.synthetic import sensor_scene
+from service.convert import plan_result_to_body
 from service.planner.pipeline import network_scorer, plan
 from service.planner.types import CloudFilter, PlanOptions
+from service.schemas import INCLUDE_PARTS
 from service.settings import DEFAULT_TORCH_THREADS
 
 
@@ -31,6 +34,10 @@ class PlanBenchmark:
         p50_ms: Median wall time of one ``plan`` call, ms.
         p99_ms: 99th percentile, ms.
         stages_ms: Median of each stage, ms.
+        response_bytes: The plan's HTTP/CLI JSON body at the default (lean) ``include``, bytes.
+        response_bytes_all: The same with every heavy part included (``grid``, ``region_points``,
+            ``point_scores``), bytes.
+        poses: Poses in that body.
     """
 
     points: int
@@ -44,6 +51,9 @@ class PlanBenchmark:
     p50_ms: float
     p99_ms: float
     stages_ms: dict[str, float]
+    response_bytes: int
+    response_bytes_all: int
+    poses: int
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form."""
@@ -62,6 +72,8 @@ def run_plan_benchmark(
     threads: int = DEFAULT_TORCH_THREADS,
 ) -> PlanBenchmark:
     """Time ``plan`` (network scorer, pivot with table contacts) on a 16 x 6 x 21 cm box.
+
+    The sizes are of the last plan's response body as the service sends it (orjson, compact).
 
     The cloud is :func:`~screwmetric.geometry.synthetic.sensor_scene`'s: ``points`` on the seen
     faces with ``noise``, plus ``outliers`` x ``points`` strays. ``rerank``: the plan option
@@ -89,6 +101,8 @@ def run_plan_benchmark(
     finally:
         torch.set_num_threads(previous)
     keys = [k for k in stages[0] if k != "total"]
+    lean = orjson.dumps(plan_result_to_body(result, "base"))
+    full = orjson.dumps(plan_result_to_body(result, "base", include=INCLUDE_PARTS))
     return PlanBenchmark(
         points=points,
         noise=noise,
@@ -101,4 +115,7 @@ def run_plan_benchmark(
         p50_ms=float(np.median(totals)),
         p99_ms=float(np.percentile(totals, 99)),
         stages_ms={k: float(np.median([s[k] for s in stages])) for k in keys},
+        response_bytes=len(lean),
+        response_bytes_all=len(full),
+        poses=len(result.poses),
     )

@@ -12,7 +12,8 @@ import numpy as np
 
 from screwmetric.geometry.synthetic import box_scene
 from service.convert import cloud_to_wire
-from service.schemas import EnvContactIn, PlanParams, ScrewIn, TrialIn
+from service.schemas import EnvContactIn, PlanParams, ScrewIn
+from service.worker.schemas import TrialIn
 
 #: (name, extents x, y, z in metres): boxes the Panda can close on (y <= 0.07 m).
 HOUSEHOLD_BOXES: tuple[tuple[str, tuple[float, float, float]], ...] = (

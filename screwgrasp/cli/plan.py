@@ -106,7 +106,13 @@ def plan(
         int | None,
         typer.Option("--rerank", min=0, help="Cells the exact SOCP re-ranks (default: the service's; 0: none)."),
     ] = None,
-    include_grid: Annotated[bool, typer.Option("--include-grid", help="Return every grid cell.")] = False,
+    include: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--include",
+            help="Heavy parts of the answer to add (repeatable): grid, region_points, point_scores, or all.",
+        ),
+    ] = None,
     frame_id: Annotated[str, typer.Option("--frame-id", help="Name of the cloud's frame.")] = "base",
     gripper: Annotated[
         str | None,
@@ -121,6 +127,7 @@ def plan(
     from service.convert import plan_params_to_domain, plan_result_to_wire
     from service.planner.pipeline import network_scorer
     from service.planner.pipeline import plan as run_plan
+    from service.schemas import INCLUDE_PARTS
 
     with reported_errors(as_json):
         flags: dict[str, Any] = {
@@ -132,7 +139,7 @@ def plan(
             "heuristic": heuristic,
             "certify": certify,
             **({} if rerank is None else {"rerank": rerank}),
-            "include_grid": include_grid,
+            "include": list(INCLUDE_PARTS) if include and "all" in include else list(include or []),
             "frame_id": frame_id,
             **({} if gripper is None else {"gripper": _gripper(gripper)}),
         }
@@ -141,7 +148,7 @@ def plan(
         cloud_data = load_cloud(cloud)
         pair_scorer = network_scorer(model) if options.scorer == "network" else None
         result = run_plan(cloud_data.points, screw, options, scorer=pair_scorer)
-        body = plan_result_to_wire(result, frame_id, bbox)  # validated: the CLI is not on a hot path
+        body = plan_result_to_wire(result, frame_id, bbox, params.include)  # validated: not on a hot path
         if rerun is not None:
             from service.planner.rerun_log import write_plan_recording
 
@@ -158,9 +165,10 @@ def plan(
         typer.echo(
             f"faces {f.index}: normal {[round(v, 3) for v in f.normal]}, width {f.width:.4f} m, grid {f.grid_shape}"
         )
-    occupied = sum(c.occupied for c in body.grid)
+    region = body.region
     typer.echo(
-        f"region: {len(body.region.indices)} points; {occupied} occupied cells; scorer {body.scorer} ({body.model})"
+        f"region: {region.count} points, scores {region.score_min:.3f}-{region.score_max:.3f}, centroid "
+        f"{[round(v, 4) for v in region.centroid]} m; scorer {body.scorer} ({body.model})"
     )
     typer.echo(f"{'rank':>4} {'score':>6} {'face':>4}  {'position (m)':<28} {'quaternion xyzw':<34} {'width':>6}")
     for p in body.poses:

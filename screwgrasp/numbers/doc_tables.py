@@ -381,6 +381,10 @@ DOC_REGIONS: dict[str, dict[str, Renderer]] = {
         "service-latency-table": _service_latency_table,
         "load-table": _load_table,
         "load-queue": _load_queue,
+        "plan-response": lambda doc: (
+            "{response_bytes:,} bytes for {poses} poses at the default include, "
+            "{response_bytes_all:,} bytes with every part included".format(**_raw(doc, "plan"))
+        ),
     },
     "docs/data.md": {"datagen-short": _datagen_short},
 }

@@ -240,7 +240,7 @@ def off_footprint(
         column = density.voxel_index // density.grid_shape[2]  # the voxel's (x, y) column, flat
         shape = density.grid_shape[:2]
     else:
-        u = cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+        u = cross(up, np.array([1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0]))
         u /= np.linalg.norm(u)
         v = cross(up, u)
         plane = np.stack([points @ u, points @ v]).T  # (N, 2), by column

@@ -36,6 +36,7 @@ _SCREW_KEYS = {"screw_axis": "axis", "screw_point": "point", "screw_l": "l", "sc
 #: Plan fields given as ``x,y,z`` and as they are: read off :class:`~service.schemas.PlanParams`.
 _VECTOR_KEYS = plan_option_names("vector")
 _SCALAR_KEYS = plan_option_names("scalar")
+_LIST_KEYS = plan_option_names("list")
 #: Plan fields given as a JSON object.
 _OBJECT_KEYS = {"gripper"}
 
@@ -70,9 +71,10 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
     Keys: ``screw_axis`` + ``screw_point`` or ``screw_l`` + ``screw_m`` (``x,y,z``), ``up`` and
     ``object_hint`` (``x,y,z``, metres), ``env_contact`` (``px,py,pz,nx,ny,nz``, repeatable), and
     the scalars ``frame_id``, ``cloud_filter``, ``segment``, ``bbox_method``, ``grid_pitch``,
-    ``threshold``, ``max_poses``, ``scorer``, ``heuristic``, ``certify``, ``rerank``, ``include_grid``, and
-    ``gripper`` as a JSON object. Every field of :class:`~service.schemas.PlanParams` has its key (a
-    test holds them to it). Unknown keys are refused.
+    ``threshold``, ``max_poses``, ``scorer``, ``heuristic``, ``certify``, ``rerank``; ``include``
+    (names separated by commas, or the key repeated); and ``gripper`` as a JSON object. Every field
+    of :class:`~service.schemas.PlanParams` has its key (a test holds them to it). Unknown keys are
+    refused.
 
     Raises:
         InvalidInputError: an unknown key or a malformed value.
@@ -90,6 +92,10 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
             env.append({"point": six[:3], "normal": six[3:]})
         elif key in _SCALAR_KEYS:
             data[key] = value
+        elif key in _LIST_KEYS:  # "a,b", or the key repeated
+            listed = data.setdefault(key, [])
+            assert isinstance(listed, list)
+            listed.extend(v for v in value.replace(" ", ",").split(",") if v)
         elif key in _OBJECT_KEYS:
             try:
                 data[key] = json.loads(value)

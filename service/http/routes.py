@@ -16,20 +16,14 @@ from service.http.bodies import PLAN_MEDIA_TYPES, media_type, parse_plan, read_b
 from service.http.deps import get_evaluations, get_metrics, get_settings, get_state, require_token
 from service.http.metrics import ServiceMetrics
 from service.http.responses import json_response
-from service.schemas import (
-    EvaluationOut,
-    EvaluationRequest,
-    MetricRequest,
-    MetricResponse,
-    PlanRequest,
-    PlanResponse,
-)
+from service.schemas import MetricRequest, MetricResponse, PlanRequest, PlanResponse
 from service.settings import ServiceSettings
 from service.state import ServiceState
 from service.usecases import deadline_for, metric_body, plan_body
 from service.validation import error_from_validation
 from service.worker.convert import evaluation_to_body
 from service.worker.queue import EvaluationQueue
+from service.worker.schemas import EvaluationOut, EvaluationRequest
 
 router = APIRouter()
 T = TypeVar("T")
@@ -87,7 +81,7 @@ _QUERY_DOC = (
     "parameters are query parameters: screw_axis and screw_point (or screw_l and screw_m) as "
     "'x,y,z', up and object_hint as 'x,y,z', env_contact 'px,py,pz,nx,ny,nz' (repeatable), frame_id, "
     "cloud_filter, segment, bbox_method, grid_pitch, threshold, max_poses, scorer, heuristic, certify, rerank, "
-    "include_grid."
+    "include ('grid,region_points,point_scores', or the key repeated)."
 )
 
 
@@ -155,7 +149,7 @@ async def create_evaluation_route(
     settings: ServiceSettings = Depends(get_settings),
     queue: EvaluationQueue = Depends(get_evaluations),
 ) -> Response:
-    """``POST /v1/evaluations``: a JSON :class:`~service.schemas.EvaluationRequest`; 202 and the queued evaluation."""
+    """``POST /v1/evaluations``: a JSON :class:`~service.worker.schemas.EvaluationRequest`; 202, the evaluation."""
     parsed = await _read_json(request, settings, EvaluationRequest, "POST /v1/evaluations")
     if parsed.trial.cloud.count > settings.max_points:
         raise PayloadTooLargeError(

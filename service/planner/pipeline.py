@@ -105,7 +105,9 @@ def plan(
     point_scores[setup.indices] = kept_scores
     best = max(float(fp.scores[fp.occupied].max()) for fp in face_plans)
     cut = opts.threshold * best
-    region = setup.indices[kept_scores >= cut]
+    in_region = kept_scores >= cut
+    region = setup.indices[in_region]
+    centroid = np.asarray(setup.points[in_region].mean(axis=0), dtype=np.float64)
     lap("region")
 
     poses = rank_poses(face_plans, cut, opts, setup.cloud.noise)
@@ -116,7 +118,7 @@ def plan(
     lap("certify")
 
     best_fp = max(face_plans, key=lambda fp: float(fp.scores[fp.occupied].max()))
-    grid_cells = _grid_cells(face_plans, opts.include_grid)
+    grid_cells = _grid_cells(face_plans)
     timing["total"] = (time.perf_counter() - t0) * 1e3
     return PlanResult(
         bounding_box=setup.box,
@@ -125,6 +127,7 @@ def plan(
         grid=grid_cells,
         region_indices=region.astype(np.int64),
         region_scores=point_scores[region],
+        region_centroid=centroid,
         point_scores=point_scores,
         cloud=setup.cloud,
         poses=tuple(poses),
@@ -148,13 +151,13 @@ def _certify(poses: list[GraspPose], face_plans: list[FacePlan], opts: PlanOptio
     return out
 
 
-def _grid_cells(face_plans: list[FacePlan], include_all: bool) -> GridCells:
+def _grid_cells(face_plans: list[FacePlan]) -> GridCells:
+    """Every cell of every face pair, face pair by face pair, ``ci`` major."""
     parts = []
     for k, fp in enumerate(face_plans):
         xs, zs = fp.grid.xs, fp.grid.zs
-        ci, cj = np.meshgrid(np.arange(xs.shape[0] - 1), np.arange(zs.shape[0] - 1), indexing="ij")
-        keep = np.ones_like(fp.occupied) if include_all else fp.occupied
-        ci, cj = ci[keep], cj[keep]
+        mesh_i, mesh_j = np.meshgrid(np.arange(xs.shape[0] - 1), np.arange(zs.shape[0] - 1), indexing="ij")
+        ci, cj = mesh_i.reshape(-1), mesh_j.reshape(-1)
         xz = cell_centres(xs, zs, np.stack([ci, cj], axis=1))
         centres = transform_points(
             fp.faces.frame.transform(), np.stack([xz[:, 0], np.zeros(ci.shape[0]), xz[:, 1]], axis=1)

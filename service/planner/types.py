@@ -54,7 +54,6 @@ class PlanOptions:
         certify: Solve the SOCP for every returned pose.
         rerank: Solve the SOCP at the network's best ``rerank`` cells of the region and try their poses
             first, in the order of their exact eta (0: the network's order alone).
-        include_grid: Return every grid cell with its score.
         env_contacts: Environment point contacts, request frame.
         fit_margin: Extra room a face pair must leave inside the maximum opening, metres.
         pregrasp_distance: Back-off of the pre-grasp pose along the approach, metres.
@@ -79,7 +78,6 @@ class PlanOptions:
     heuristic: Heuristic = "cells"
     certify: bool = False
     rerank: int = DEFAULT_RERANK
-    include_grid: bool = False
     env_contacts: tuple[EnvContact, ...] = ()
     fit_margin: float = 0.005
     pregrasp_distance: float = 0.1
@@ -244,9 +242,10 @@ class PlanResult:
         bounding_box: The cloud's box.
         object_frame: ``T_request,O`` of the best face pair, shape (4, 4).
         contact_faces: Every face pair that fits the gripper.
-        grid: Every cell (when ``include_grid``) or the occupied ones.
+        grid: Every cell of every face pair (its score, whether the cloud occupies it, its centre).
         region_indices: Indices of the received cloud's points in the ideal grasping region.
         region_scores: Their scores.
+        region_centroid: The mean of the region's points, shape (3,), metres.
         point_scores: Score of every received point (its best cell's), shape (N,); -inf for the
             points conditioning removed.
         cloud: What conditioning kept and removed, and the box estimator.
@@ -265,6 +264,7 @@ class PlanResult:
     grid: GridCells
     region_indices: NDArray[np.int64]
     region_scores: Array
+    region_centroid: Array
     point_scores: Array
     cloud: CloudReport
     poses: tuple[GraspPose, ...]

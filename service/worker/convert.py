@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from service.convert import cloud_to_domain, plan_params_to_domain
-from service.schemas import ErrorOut, EvaluationOut, FgeOut, TrialIn
+from service.worker.schemas import ErrorOut, EvaluationOut, FgeOut, TrialIn
 from service.worker.store import Evaluation
 from service.worker.trial import Trial
 
@@ -29,7 +29,7 @@ def trial_to_domain(trial: TrialIn) -> Trial:
 
 
 def evaluation_to_body(evaluation: Evaluation) -> dict[str, Any]:
-    """The ``GET /v1/evaluations/{id}`` body (an :class:`~service.schemas.EvaluationOut`)."""
+    """The ``GET /v1/evaluations/{id}`` body (an :class:`~service.worker.schemas.EvaluationOut`)."""
     return EvaluationOut(
         id=evaluation.id,
         status=evaluation.status,

@@ -18,8 +18,8 @@ from typing import Any
 
 from models.names import DEFAULT_MODEL
 from screwmetric.errors import InvalidInputError
-from service.schemas import EvaluationRequest
 from service.worker.convert import trial_to_domain
+from service.worker.schemas import EvaluationRequest
 from service.worker.store import Evaluation, EvaluationStore
 from service.worker.tasks import evaluate_trial
 

@@ -1,6 +1,6 @@
 """Trial files: one JSON document per trial (format ``screwgrasp.trial``, version 1; docs/fge.md).
 
-The wire schema is :class:`service.schemas.TrialIn`; :class:`Trial` is the decoded domain form the
+The wire schema is :class:`service.worker.schemas.TrialIn`; :class:`Trial` is the decoded domain form the
 worker evaluates (points as an array, the screw and planner options validated).
 """
 
@@ -17,8 +17,8 @@ from numpy.typing import NDArray
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.screw import Screw
 from service.planner.types import PlanOptions
-from service.schemas import TrialIn
 from service.validation import error_from_validation
+from service.worker.schemas import TrialIn
 
 Array = NDArray[np.float64]
 

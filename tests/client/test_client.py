@@ -398,3 +398,28 @@ def test_every_transport_reports_the_same_cloud_for_a_scene_crop(server):
     assert cloud.support > 0 and cloud.support_plane is not None
     assert cloud.support_plane.normal @ np.array([0.0, 0.0, 1.0]) > np.cos(np.radians(10))
     assert cloud.kept > 0.8 * scene.points.shape[0]
+
+
+def test_include_travels_in_the_query_and_the_summary_is_read():
+    from service.convert import plan_result_to_body
+    from tests.service.fakes import SCENE_REPORT, plan_result
+
+    body = plan_result_to_body(plan_result(SCENE_REPORT), "base", include=["point_scores", "region_points"])
+    seen, transport = capture(body)
+    with GraspClient("http://svc", transport=transport) as client:
+        result = client.plan(
+            np.zeros((60, 3)), screw_axis=(0, 0, 1), screw_point=(0, 0, 0), include=["region_points", "point_scores"]
+        )
+    assert seen[0].url.params.get_list("include") == ["region_points,point_scores"]
+    assert result.include == ("region_points", "point_scores")  # the service's order
+    assert result.region_count == 3 and result.region_indices.tolist() == [1, 2, 3]
+    assert result.region_score_range == (0.75, 0.9)
+    np.testing.assert_allclose(result.region_centroid, [0.5, 0.1, 0.15])
+    assert result.point_scores.shape == (SCENE_REPORT.received,)
+    assert np.count_nonzero(result.point_scores == -1.0) == SCENE_REPORT.received - 3  # the removed points
+
+
+def test_the_lean_default_has_the_summary_and_no_point_lists():
+    result = PlanResult.from_json(fake_plan_body())
+    assert result.include == () and result.region_count == 3
+    assert result.region_indices.size == 0 and result.point_scores.size == 0

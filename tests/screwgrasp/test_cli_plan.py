@@ -28,7 +28,9 @@ def pivot_args(path):
 def test_plan_json_is_the_response_body(real_clouds_dir, tmp_path):
     path = real_clouds_dir / "cheezit_cracker_box.ply"
     rrd = tmp_path / "plan.rrd"
-    result = runner.invoke(app, ["plan", str(path), *pivot_args(path), "--certify", "--json", "--rerun", str(rrd)])
+    result = runner.invoke(
+        app, ["plan", str(path), *pivot_args(path), "--certify", "--include", "all", "--json", "--rerun", str(rrd)]
+    )
     assert result.exit_code == 0, result.output
     body = json.loads(result.stdout)
     PlanResponse.model_validate(body)  # exactly the wire schema, no extra fields
@@ -51,7 +53,19 @@ def test_plan_json_is_the_response_body(real_clouds_dir, tmp_path):
     assert body["cloud"]["received"] == load_cloud(path).points.shape[0]
     assert (body["cloud"]["cloud_filter"], body["cloud"]["segment"]) == ("robust", "none")
     assert {"ci", "cj", "score", "occupied"} <= set(body["grid"][0])
-    assert len(body["region"]["indices"]) == len(body["region"]["scores"]) > 0
+    assert body["include"] == ["grid", "region_points", "point_scores"]
+    cells = sum((f["grid_shape"][0] - 1) * (f["grid_shape"][1] - 1) for f in body["contact_faces"])
+    assert len(body["grid"]) == cells  # every cell of every face pair
+    region = body["region"]
+    assert len(region["indices"]) == len(region["scores"]) == region["count"] > 0
+    points = load_cloud(path).points
+    np.testing.assert_allclose(region["centroid"], points[region["indices"]].mean(axis=0), atol=1e-6)
+    scores = np.asarray(body["point_scores"])
+    assert scores.shape == (points.shape[0],)
+    np.testing.assert_allclose(scores[region["indices"]], region["scores"])
+    assert region["score_min"] == pytest.approx(min(region["scores"])) and region["score_max"] <= 1.0
+    removed = body["cloud"]["received"] - body["cloud"]["kept"]
+    assert np.count_nonzero(scores == -1.0) == removed  # the points conditioning removed
     pose = body["poses"][0]
     for key in (
         "rank",
@@ -69,6 +83,18 @@ def test_plan_json_is_the_response_body(real_clouds_dir, tmp_path):
     assert pose["certificate"]["status"] == "optimal"
     assert np.allclose(np.asarray(pose["matrix"])[:3, 3], pose["position"])
     assert rrd.is_file() and rrd.stat().st_size > 1000
+
+
+def test_the_default_answer_is_lean(real_clouds_dir):
+    """Issue #13: ten poses, the box, frames, the region's summary and the cloud report in at most 8 KB."""
+    path = real_clouds_dir / "cheezit_cracker_box.ply"
+    result = runner.invoke(app, ["plan", str(path), *pivot_args(path), "--json"])
+    assert result.exit_code == 0, result.output
+    body = json.loads(result.stdout)
+    assert len(body["poses"]) == 10
+    assert body["include"] == [] and body["grid"] == [] and body["point_scores"] == []
+    assert body["region"]["indices"] == [] and body["region"]["count"] > 0
+    assert len(json.dumps(body, separators=(",", ":")).encode()) <= 8 * 1024
 
 
 def test_plan_human_table(real_clouds_dir):

@@ -51,7 +51,8 @@ def plan_result(cloud: CloudReport = SCENE_REPORT) -> PlanResult:
         grid=GridCells.of([GridCell(faces=0, ci=3, cj=4, score=0.9, occupied=True, center=np.array([0.5, 0.1, 0.2]))]),
         region_indices=np.array([1, 2, 3], dtype=np.int64),
         region_scores=np.array([0.9, 0.8, 0.75]),
-        point_scores=np.full(cloud.received, -np.inf),
+        region_centroid=np.array([0.5, 0.1, 0.15]),
+        point_scores=np.concatenate([[-np.inf], [0.9, 0.8, 0.75], np.full(cloud.received - 4, -np.inf)]),
         cloud=cloud,
         poses=(
             GraspPose(

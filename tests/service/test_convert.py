@@ -176,7 +176,7 @@ def test_the_fge_wire_schema_mirrors_the_domain_result_field_for_field():
     import dataclasses
 
     from service.planner.fge import BaselineScores, FgeResult
-    from service.schemas import BaselineOut, FgeOut
+    from service.worker.schemas import BaselineOut, FgeOut
 
     assert [f.name for f in dataclasses.fields(FgeResult)] == list(FgeOut.model_fields)
     assert [f.name for f in dataclasses.fields(BaselineScores)] == list(BaselineOut.model_fields)

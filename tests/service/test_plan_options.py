@@ -41,7 +41,8 @@ QUERY = [
     ("heuristic", "random"),
     ("certify", "true"),
     ("rerank", "8"),
-    ("include_grid", "true"),
+    ("include", "grid,point_scores"),
+    ("include", "region_points"),
     ("env_contact", "0.5,0.1,0,0,0,1"),
     ("gripper", '{"max_opening": 0.085}'),
 ]
@@ -93,3 +94,11 @@ def test_every_default_model_is_the_registry_s():
     assert inspect.signature(fge_run).parameters["model"].default == DEFAULT_MODEL
     assert inspect.signature(run_batch).parameters["model"].default == DEFAULT_MODEL
     assert ServiceSettings().model == DEFAULT_MODEL
+
+
+def test_an_unknown_include_part_is_refused_naming_the_field():
+    from screwmetric.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError) as err:
+        params_from_query([("screw_axis", "0,0,1"), ("screw_point", "0,0,0"), ("include", "grid,everything")])
+    assert err.value.field is not None and err.value.field.startswith("include")

@@ -57,7 +57,7 @@ def cloud(real_clouds_dir):
         "screw": {"axis": task.screw.l.tolist(), "point": task.edge_mid.tolist()},
         "env_contacts": env,
         "certify": True,
-        "include_grid": True,
+        "include": ["grid", "region_points", "point_scores"],
         "max_poses": 12,
     }
     return points, params
@@ -73,7 +73,7 @@ def test_json_binary_and_grpc_answer_identical_bodies(server, cloud):
         ("screw_point", ",".join(map(repr, params["screw"]["point"]))),
         *[("env_contact", ",".join(map(repr, e["point"] + e["normal"]))) for e in params["env_contacts"]],
         ("certify", "true"),
-        ("include_grid", "true"),
+        ("include", "grid,region_points,point_scores"),
         ("max_poses", "12"),
     ]
     as_binary = httpx.post(

@@ -111,7 +111,7 @@ def test_certify_gives_socp_results_at_the_pose_contacts(scene, scorer):
 
 
 def test_grid_region_and_point_scores(scene, scorer):
-    options = PlanOptions(env_contacts=scene.env, include_grid=True)
+    options = PlanOptions(env_contacts=scene.env)
     result = plan(scene.points, scene.screw, options, scorer=scorer)
     (faces,) = result.contact_faces  # only the 6 cm pair fits the 8 cm opening
     assert faces.width == pytest.approx(0.06, abs=2e-3)
@@ -123,6 +123,7 @@ def test_grid_region_and_point_scores(scene, scorer):
     assert np.all(result.region_scores >= 0.7 * best - 1e-12)
     outside = np.setdiff1d(np.arange(len(scene.points)), result.region_indices)
     assert np.all(result.point_scores[outside] < 0.7 * best)
+    np.testing.assert_allclose(result.region_centroid, scene.points[result.region_indices].mean(axis=0), atol=1e-12)
     assert set(result.timing_ms) >= {"validate", "condition", "box", "faces", "score", "region", "poses", "total"}
 
 

@@ -11,8 +11,8 @@ from screwgrasp_client.trials import write_trial
 from screwgrasp.benchmarks.trials import synthetic_trial
 from service.planner.fge import fge_trial
 from service.planner.pipeline import network_scorer
-from service.schemas import TrialIn
 from service.worker.convert import trial_to_domain
+from service.worker.schemas import TrialIn
 from service.worker.tasks import RANDOM_DRAWS
 
 N_TRIALS = 6

@@ -5,8 +5,8 @@ import time
 import pytest
 
 from screwgrasp.benchmarks.trials import synthetic_trial
-from service.schemas import EvaluationRequest
 from service.worker.queue import EvaluationQueue
+from service.worker.schemas import EvaluationRequest
 from service.worker.store import EvaluationStore
 from tests.service.worker.conftest import single_trial_fge
 
