@@ -5,12 +5,18 @@ point split would measure memorisation. Every epoch reports the training loss (m
 and the held-out loss (eval mode); the run ends with held-out ranking metrics per group
 (:mod:`models.metrics`), overall and per data family, and writes the weights (safetensors), the
 model card (JSON) and the loss curve (PNG).
+
+Three options, all off by default (a run without them is the same, bit for bit, as before they
+existed): ``init`` starts from a shipped model's weights instead of a fresh initialisation (a
+fine-tune), :attr:`TrainConfig.weight_decay` regularises, and :attr:`TrainConfig.keep` ``"best"``
+keeps the weights of the epoch with the lowest held-out loss instead of the last epoch's.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -48,6 +54,15 @@ class TrainConfig:
         held_out_fraction: Fraction of cuboids held out.
         seed: Seed of the split, the initialisation and the shuffling.
         network: Architecture.
+        weight_decay: Weight decay on every parameter (weights, biases and BatchNorm scales), 0 for
+            none. With ``adam`` it is decoupled (``torch.optim.AdamW``: each step multiplies the
+            parameters by ``1 - lr * weight_decay`` besides the Adam step); with ``sgd`` it is
+            SGD's own, an L2 term ``weight_decay * p`` added to the gradient before the momentum.
+            At 0 the optimiser is the plain ``Adam`` / ``SGD`` of before.
+        keep: Which weights the run writes and returns: ``last`` (the last epoch's) or ``best``
+            (those of the epoch with the lowest held-out loss, the first such epoch on a tie).
+            ``best`` selects on the held-out cuboids, so the card's held-out metrics then flatter
+            the network a little; fresh cuboids (``screwgrasp model eval``) do not.
     """
 
     optimizer: Literal["sgd", "adam"] = "sgd"
@@ -58,6 +73,8 @@ class TrainConfig:
     held_out_fraction: float = 0.2
     seed: int = 0
     network: NetworkConfig = field(default_factory=NetworkConfig)
+    weight_decay: float = 0.0
+    keep: Literal["best", "last"] = "last"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form."""
@@ -103,6 +120,82 @@ def file_sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def weight_decay_form(config: TrainConfig) -> str:
+    """How ``config`` applies its weight decay, in words (the card's ``weight_decay_form``)."""
+    if config.weight_decay == 0:
+        return "none"
+    if config.optimizer == "adam":
+        return "decoupled (torch.optim.AdamW)"
+    return "L2 term in the gradient (torch.optim.SGD weight_decay)"
+
+
+def make_optimiser(model: torch.nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
+    """The optimiser of ``config`` over every parameter of ``model``.
+
+    ``adam``: ``torch.optim.Adam``, or ``torch.optim.AdamW`` (decoupled decay) when
+    ``weight_decay > 0``; ``sgd``: ``torch.optim.SGD`` with ``momentum`` and ``weight_decay``
+    (coupled, 0 by default, which is SGD's own default).
+    """
+    if config.optimizer == "adam":
+        if config.weight_decay > 0:
+            return torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        return torch.optim.Adam(model.parameters(), lr=config.lr)
+    return torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum, weight_decay=config.weight_decay)
+
+
+def _safetensors_metadata(raw: bytes) -> dict[str, str]:
+    """The ``__metadata__`` of a safetensors file's bytes (8-byte little-endian header length, JSON)."""
+    n = int.from_bytes(raw[:8], "little")
+    header = json.loads(raw[8 : 8 + n])
+    meta: dict[str, str] = header.get("__metadata__") or {}
+    return meta
+
+
+def load_init_state(
+    name: str, network: NetworkConfig, weights_dir: str | Path | None = None
+) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
+    """The state dict of shipped model ``name``, to start a run from (``train(init=...)``).
+
+    The model is loaded through :func:`models.registry.load_model`, which refuses weights whose
+    sha256 differs from their card's; the bytes then read are hashed again against the card.
+
+    Args:
+        name: Model name: its directory under ``weights_dir``.
+        network: The run's architecture; the model's must be the same.
+        weights_dir: Where the models live (:data:`models.registry.WEIGHTS_DIR` when ``None``).
+
+    Returns:
+        The state dict (parameters and buffers: input standardisation, BatchNorm statistics) and
+        ``{"name", "sha256"}`` for the card.
+
+    Raises:
+        ModelError: unknown model or missing weights.
+        ModelChecksumError: the weights do not match their card.
+        InvalidInputError: the model's architecture (width, depth, skips) is not ``network``.
+    """
+    from safetensors.torch import load as load_bytes
+
+    from models import registry  # here, not at the top: models.registry imports this module
+
+    wdir = registry.WEIGHTS_DIR if weights_dir is None else Path(weights_dir)
+    card = registry.load_model(name, wdir).card
+    raw = (wdir / name / card.get("weights_file", WEIGHTS_FILE)).read_bytes()
+    digest = hashlib.sha256(raw).hexdigest()
+    if digest != card.get("sha256"):
+        raise registry.ModelChecksumError(
+            f"model {name!r}: weights sha256 {digest[:12]}... changed after they were verified", field="init"
+        )
+    theirs = NetworkConfig(**json.loads(_safetensors_metadata(raw).get("network", "{}")))
+    if theirs != network:
+        raise InvalidInputError(
+            f"--init {name}: that network has width {theirs.width}, depth {theirs.depth}, skip every "
+            f"{theirs.skip_every}; this run asks for width {network.width}, depth {network.depth}, skip every "
+            f"{network.skip_every} (pass --width {theirs.width})",
+            field="init",
+        )
+    return load_bytes(raw), {"name": name, "sha256": digest}
+
+
 def training_envelope(families: Sequence[str]) -> TrainingEnvelope:
     """The envelope of a network trained on data ``families``: their box ranges and screw families.
 
@@ -120,7 +213,7 @@ def training_envelope(families: Sequence[str]) -> TrainingEnvelope:
     return TrainingEnvelope.from_box_ranges([(spec.extents_low, spec.extents_high) for spec in specs], screws)
 
 
-def _plot_curve(path: Path, curve: list[dict[str, float]], title: str) -> None:
+def _plot_curve(path: Path, curve: list[dict[str, float]], title: str, kept: int | None = None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -130,6 +223,8 @@ def _plot_curve(path: Path, curve: list[dict[str, float]], title: str) -> None:
     fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
     ax.plot(epochs, [c["train_loss"] for c in curve], label="train")
     ax.plot(epochs, [c["held_out_loss"] for c in curve], label="held-out cuboids")
+    if kept is not None:
+        ax.plot([kept], [curve[kept - 1]["held_out_loss"]], "o", color="black", label=f"kept (epoch {kept})")
     ax.set_yscale("log")
     ax.set_xlabel("epoch")
     ax.set_ylabel("MSE")
@@ -148,6 +243,8 @@ def train(
     *,
     name: str | None = None,
     progress: bool = True,
+    init: str | None = None,
+    init_weights_dir: str | Path | None = None,
 ) -> TrainResult:
     """Train a metric network on one or more datasets.
 
@@ -157,14 +254,28 @@ def train(
         config: Hyper-parameters (the paper's defaults when ``None``).
         name: Model name for the card (default: the output directory's name).
         progress: Show a progress bar over epochs.
+        init: Start from this shipped model's weights (:func:`load_init_state`: checksum verified,
+            same architecture) instead of a fresh initialisation; its input standardisation and
+            BatchNorm statistics come with it (the standardisation stays fixed, so the weights keep
+            their meaning). The card's ``init`` records its name and sha256 (``None`` without).
+        init_weights_dir: Where ``init`` lives (``models/weights`` when ``None``).
 
     Returns:
-        The trained model and its card.
+        The trained model and its card. With ``config.keep == "best"`` the model, the weights file,
+        its sha256 and the card's losses and held-out metrics are those of the kept epoch
+        (``card["kept"]``).
 
     Raises:
-        InvalidInputError: no data, or fewer than two cuboids.
+        InvalidInputError: no data, fewer than two cuboids, a negative weight decay, an unknown
+            ``keep``, or an ``init`` of another architecture.
+        ModelError: ``init`` is unknown or its weights do not match their card.
     """
     cfg = config or TrainConfig()
+    if not cfg.weight_decay >= 0:
+        raise InvalidInputError(f"weight decay must be >= 0, got {cfg.weight_decay}", field="weight_decay")
+    if cfg.keep not in ("best", "last"):
+        raise InvalidInputError(f"keep must be best or last, got {cfg.keep!r}", field="keep")
+    init_state, init_record = (None, None) if init is None else load_init_state(init, cfg.network, init_weights_dir)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     start_time = time.perf_counter()
@@ -181,13 +292,13 @@ def train(
     torch.manual_seed(cfg.seed)
     model = MetricNet(cfg.network)
     model.set_standardisation(features[~held].mean(axis=0), features[~held].std(axis=0))
-    if cfg.optimizer == "adam":
-        optimiser: torch.optim.Optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    else:
-        optimiser = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=cfg.momentum)
+    if init_state is not None:
+        model.load_state_dict(init_state)  # strict: every parameter and buffer, the standardisation too
+    optimiser = make_optimiser(model, cfg)
     loss_fn = torch.nn.MSELoss()
     generator = torch.Generator().manual_seed(cfg.seed)
     curve: list[dict[str, float]] = []
+    best_loss, best_epoch, best_state = math.inf, 0, None
 
     from tqdm import tqdm
 
@@ -210,9 +321,17 @@ def train(
         held_pred = predict(model, held_x.numpy())
         held_loss = float(np.mean((held_pred - held_y.numpy()) ** 2))
         curve.append({"epoch": epoch, "train_loss": total / max(batches, 1), "held_out_loss": held_loss})
+        if cfg.keep == "best" and held_loss < best_loss:
+            best_loss, best_epoch = held_loss, epoch
+            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
         bar.set_postfix(train=f"{curve[-1]['train_loss']:.4f}", held_out=f"{held_loss:.4f}")
     bar.close()
 
+    kept_epoch = cfg.epochs
+    if best_state is not None:  # keep == "best" (and some held-out loss was finite)
+        model.load_state_dict(best_state)
+        kept_epoch = best_epoch
+    kept = curve[kept_epoch - 1]
     model.eval()
     held_scores = predict(model, features[held])
     overall = group_metrics(data["group_key"][held], labels[held], held_scores)
@@ -246,8 +365,11 @@ def train(
         "training": {k: v for k, v in cfg.to_dict().items() if k != "network"},
         "seed": cfg.seed,
         "epochs": cfg.epochs,
-        "train_loss": curve[-1]["train_loss"],
-        "held_out_loss": curve[-1]["held_out_loss"],
+        "train_loss": kept["train_loss"],
+        "held_out_loss": kept["held_out_loss"],
+        "kept": {"rule": cfg.keep, "epoch": kept_epoch, "held_out_loss": kept["held_out_loss"]},
+        "init": init_record,
+        "weight_decay_form": weight_decay_form(cfg),
         "held_out_spearman_median": overall.spearman_median,
         "held_out_top10_fraction_median": overall.top10_fraction_median,
         "held_out_groups": overall.groups,
@@ -261,5 +383,5 @@ def train(
         "sha256": file_sha256(weights),
     }
     (out_dir / CARD_FILE).write_text(json.dumps(card, indent=2) + "\n")
-    _plot_curve(out_dir / CURVE_FILE, curve, f"{model_name}: MSE per epoch")
+    _plot_curve(out_dir / CURVE_FILE, curve, f"{model_name}: MSE per epoch", kept_epoch if cfg.keep == "best" else None)
     return TrainResult(out_dir, card, model)

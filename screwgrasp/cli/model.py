@@ -22,9 +22,40 @@ def train(
     width: Annotated[int, typer.Option("--width", min=4, help="Units per hidden layer.")] = 64,
     seed: Annotated[int, typer.Option("--seed", help="Seed of split, initialisation and shuffling.")] = 0,
     threads: Annotated[int | None, typer.Option("--threads", min=1, help="torch intra-op threads.")] = None,
+    init: Annotated[
+        str | None,
+        typer.Option(
+            "--init",
+            help="Start from shipped model NAME's weights (models/weights/NAME, checksum verified; same width) "
+            "instead of a fresh initialisation; the card records its name and sha256.",
+        ),
+    ] = None,
+    weight_decay: Annotated[
+        float,
+        typer.Option(
+            "--weight-decay",
+            min=0.0,
+            help="Weight decay on every parameter: decoupled (AdamW) with adam, an L2 gradient term with sgd; "
+            "0 for none.",
+        ),
+    ] = 0.0,
+    keep: Annotated[
+        str,
+        typer.Option(
+            "--keep",
+            help="Weights to write: last (the last epoch's) or best (the epoch with the lowest held-out loss).",
+        ),
+    ] = "last",
     as_json: Annotated[bool, typer.Option("--json", help="Print the model card as JSON.")] = False,
 ) -> None:
-    """Train the metric network (held-out split by cuboid); writes weights, card and loss curve."""
+    """Train the metric network (held-out split by cuboid); writes weights, card and loss curve.
+
+    --init NAME fine-tunes shipped model NAME (loaded through models.registry, so its checksum is
+    verified; --width must be its width) and keeps its input standardisation. --weight-decay sets
+    the decay (torch.optim.AdamW's decoupled decay with adam, SGD's L2 term with sgd; default 0,
+    the plain optimiser). --keep best writes the weights of the epoch with the lowest held-out loss
+    (the card's "kept" says which); --keep last (default) those of the last epoch.
+    """
     import torch
 
     from models.network import NetworkConfig
@@ -33,6 +64,8 @@ def train(
 
     if optimizer not in ("sgd", "adam"):
         raise typer.BadParameter("use sgd or adam", param_hint="--optimizer")
+    if keep not in ("best", "last"):
+        raise typer.BadParameter("use best or last", param_hint="--keep")
     config = TrainConfig(
         optimizer=optimizer,  # type: ignore[arg-type]
         lr=lr,
@@ -40,11 +73,13 @@ def train(
         batch_size=batch_size,
         seed=seed,
         network=NetworkConfig(width=width),
+        weight_decay=weight_decay,
+        keep=keep,  # type: ignore[arg-type]
     )
     if threads:
         torch.set_num_threads(threads)
     with reported_errors(as_json):
-        result = run_train(data, out, config)
+        result = run_train(data, out, config, init=init)
     card = {k: v for k, v in result.card.items() if k != "curve"}
     if as_json:
         print_json(card)
@@ -52,7 +87,7 @@ def train(
     typer.echo(
         f"{card['name']}: held-out Spearman {card['held_out_spearman_median']:.4f}, top-10 fraction "
         f"{card['held_out_top10_fraction_median']:.4f}, loss {card['train_loss']:.5f} / {card['held_out_loss']:.5f} "
-        f"-> {result.out}"
+        f"(epoch {card['kept']['epoch']}, {card['kept']['rule']}) -> {result.out}"
     )
 
 
