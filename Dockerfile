@@ -8,6 +8,7 @@ ARG TORCH_INDEX_URL=https://download.pytorch.org/whl/cpu
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
+    NUMBA_CACHE_DIR=/app/.numba-cache \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
@@ -36,7 +37,9 @@ RUN pip install -c constraints.txt grpcio-tools \
     && scripts/gen_proto.sh python service/grpc/gen \
     && pip install -c constraints.txt . \
     && pip install -c constraints.txt ./client \
+    && python -c "from service.planner.pipeline import warm_up, network_scorer; warm_up(network_scorer())" \
     && useradd --create-home --uid 10001 --shell /usr/sbin/nologin screwgrasp \
+    && chown -R screwgrasp:screwgrasp /app/.numba-cache \
     && mkdir -p /data && chown screwgrasp:screwgrasp /data
 
 USER screwgrasp

@@ -44,13 +44,20 @@ class ServiceState:
         return self
 
     def load(self, model: str, torch_threads: int = 1) -> None:
-        """Load ``model`` (checksum verified), warm it up on a batch, then mark the state ready."""
+        """Load ``model`` (checksum verified), warm it and the planner up, then mark the state ready.
+
+        The warm-up plans a synthetic scene once (:func:`~service.planner.pipeline.warm_up`): the
+        network's first calls allocate, and the planner's compiled loops are built or loaded.
+        """
         import torch
+
+        from service.planner.pipeline import warm_up
 
         torch.set_num_threads(torch_threads)
         with self._lock:
             loaded = load_model(model)
             loaded.score(np.zeros((512, 12), dtype=np.float32))  # first calls allocate; do them now
+            warm_up(NetworkScorer(loaded))
             self.scorer = NetworkScorer(loaded)
             self.card = {k: v for k, v in loaded.card.items() if k != "curve"}
             self.ready = True

@@ -12,7 +12,40 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from screwmetric.compiled import compiled
+
 Array = NDArray[np.float64]
+
+
+@compiled
+def _integral_volume(
+    x: Array, y: Array, z: Array, lower: Array, size: Array, counts: NDArray[np.int64]
+) -> NDArray[np.int32]:  # pragma: no cover - compiled
+    """The summed-area table of the points' voxel counts, shape ``counts + 1`` (a zero first layer).
+
+    Each point falls in voxel ``floor((p - lower) / size)``, clipped into the grid; then three
+    running sums, one along each axis.
+    """
+    n0, n1, n2 = counts[0], counts[1], counts[2]
+    table = np.zeros((n0 + 1, n1 + 1, n2 + 1), np.int32)
+    for k in range(x.shape[0]):
+        i = min(max(int(np.floor((x[k] - lower[0]) / size[0])), 0), n0 - 1)
+        j = min(max(int(np.floor((y[k] - lower[1]) / size[1])), 0), n1 - 1)
+        m = min(max(int(np.floor((z[k] - lower[2]) / size[2])), 0), n2 - 1)
+        table[i + 1, j + 1, m + 1] += 1
+    for i in range(1, n0 + 1):
+        for j in range(1, n1 + 1):
+            for m in range(1, n2 + 1):
+                table[i, j, m] += table[i - 1, j, m]
+    for i in range(1, n0 + 1):
+        for j in range(1, n1 + 1):
+            for m in range(1, n2 + 1):
+                table[i, j, m] += table[i, j - 1, m]
+    for i in range(1, n0 + 1):
+        for j in range(1, n1 + 1):
+            for m in range(1, n2 + 1):
+                table[i, j, m] += table[i, j, m - 1]
+    return table
 
 
 class OccupancyGrid:
@@ -34,14 +67,15 @@ class OccupancyGrid:
         span = np.maximum(np.asarray(upper, dtype=np.float64) - self.lower, 1e-9)
         self.counts = np.maximum(np.ceil(span / voxel).astype(np.int64), 1)
         self.size = span / self.counts
-        idx = np.clip(np.floor((points - self.lower) / self.size).astype(np.int64), 0, self.counts - 1)
-        shape = tuple(int(c) for c in self.counts)
-        flat = np.ravel_multi_index((idx[:, 0], idx[:, 1], idx[:, 2]), shape)
-        occupancy = np.bincount(flat, minlength=int(np.prod(shape))).astype(np.int32).reshape(shape)
         # integral[i, j, k] = points in voxels [0, i) x [0, j) x [0, k) (int32: a cloud has < 2^31 points)
-        integral = np.zeros(tuple(c + 1 for c in shape), dtype=np.int32)
-        integral[1:, 1:, 1:] = occupancy.cumsum(0, dtype=np.int32).cumsum(1, dtype=np.int32).cumsum(2, dtype=np.int32)
-        self.integral = integral
+        self.integral = _integral_volume(
+            np.ascontiguousarray(points[:, 0]),
+            np.ascontiguousarray(points[:, 1]),
+            np.ascontiguousarray(points[:, 2]),
+            self.lower,
+            self.size,
+            self.counts,
+        )
 
     def count_in_boxes(self, lo: Array, hi: Array) -> NDArray[np.int64]:
         """Points in the voxels each box ``[lo_i, hi_i]`` touches; ``lo``, ``hi`` shape (M, 3) in {O}.

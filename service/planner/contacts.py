@@ -32,6 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from screwmetric.compiled import compiled
 from screwmetric.geometry.grid import cell_centres
 
 Array = NDArray[np.float64]
@@ -85,41 +86,56 @@ class FaceCloud(NamedTuple):
     noise: float | None = None
 
 
+@compiled
 def _outer_surface(
-    outward: Array, group: NDArray[np.int64], n_groups: int, band: float
-) -> tuple[Array, NDArray[np.bool_]]:
+    outward: Array, group: NDArray[np.int64], pick: NDArray[np.bool_], n_groups: int, band: float
+) -> tuple[Array, NDArray[np.bool_]]:  # pragma: no cover - compiled
     """Per group, the median outward distance of its outer layer (module docstring).
 
+    The picked points are bucketed by group; each bucket is ordered by ``group * 4 + v`` with
+    ``v = -outward`` (outermost first; ``v`` lies in (-1, 0] m, so the key orders like
+    ``(group, v)``), its anchor is the :data:`OUTER_FRACTION` point, its layer the points whose key
+    is at most the anchor's plus ``band``, and its surface the median of the layer.
+
     Args:
-        outward: Outward distance of each point from the mid-plane, shape (K,), metres (> 0).
-        group: Each point's group (query cell), shape (K,), in ``[0, n_groups)``.
+        outward: Outward distance of each point from the mid-plane, shape (K,), metres.
+        group: Each point's group (query cell), shape (K,), in ``[0, n_groups)`` where picked.
+        pick: The points that count, shape (K,).
         n_groups: Number of groups.
         band: Layer thickness, metres.
 
     Returns:
         ``(surface, measured)``, each shape (n_groups,); ``surface`` is NaN where not measured.
     """
-    value = -outward  # ascending = outermost first
-    # v lies in (-1, 0] m, so ``group * 4 + v`` sorts like (group, v): one float sort, several
-    # times faster than a lexsort of the two keys (and a search in it finds the layer's end below)
-    composite = group * 4.0 + value
-    order = np.argsort(composite)
-    g, v, composite = group[order], value[order], composite[order]
-    ids = np.arange(n_groups)
-    starts = np.searchsorted(g, ids, side="left")
-    ends = np.searchsorted(g, ids, side="right")
-    counts = ends - starts
-    measured = counts >= MIN_POINTS
+    counts = np.zeros(n_groups + 1, np.int64)
+    for k in range(outward.shape[0]):
+        if pick[k]:
+            counts[group[k] + 1] += 1
+    starts = np.cumsum(counts)
+    fill = starts[:-1].copy()
+    keys = np.empty(starts[-1])
+    values = np.empty(starts[-1])
+    for k in range(outward.shape[0]):
+        if pick[k]:
+            g = group[k]
+            keys[fill[g]] = g * 4.0 - outward[k]
+            values[fill[g]] = -outward[k]
+            fill[g] += 1
     surface = np.full(n_groups, np.nan)
-    if not measured.any():
-        return surface, measured
-    anchor = v[np.minimum(starts + np.floor(OUTER_FRACTION * np.maximum(counts - 1, 0)).astype(np.int64), len(v) - 1)]
-    layer_end = np.searchsorted(composite, ids * 4.0 + anchor + band, side="right")
-    layer_end = np.clip(layer_end, starts + 1, ends)
-    lo = (starts + layer_end - 1) // 2
-    hi = (starts + layer_end) // 2
-    ok = np.flatnonzero(measured)
-    surface[ok] = -0.5 * (v[lo[ok]] + v[hi[ok]])
+    measured = np.zeros(n_groups, np.bool_)
+    for g in range(n_groups):
+        a, n = starts[g], starts[g + 1] - starts[g]
+        if n < MIN_POINTS:
+            continue
+        order = np.argsort(keys[a : a + n])
+        key, v = keys[a : a + n][order], values[a : a + n][order]
+        limit = g * 4.0 + v[int(np.floor(OUTER_FRACTION * (n - 1)))] + band
+        layer = 0
+        while layer < n and key[layer] <= limit:
+            layer += 1
+        layer = max(layer, 1)
+        surface[g] = -0.5 * (v[(layer - 1) // 2] + v[layer // 2])
+        measured[g] = True
     return surface, measured
 
 
@@ -153,7 +169,7 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     on_face = (np.abs(local[:, 0]) < half_extents[0] - band) & (np.abs(local[:, 2]) < half_extents[2] - band)
     for side, sign in ((0, -1.0), (1, 1.0)):
         pick = (query >= 0) & (sign * y > 0.0) & on_face
-        surface, ok = _outer_surface(sign * y[pick], query[pick], m, band)
+        surface, ok = _outer_surface(np.ascontiguousarray(sign * y), query, pick, m, band)
         contacts[ok, side, 1] = sign * np.minimum(surface[ok], half_y + band)
         measured[:, side] = ok
     for side in (0, 1):  # one side seen: the other is its mirror
@@ -168,13 +184,34 @@ ENVELOPE_PITCH = 0.004
 ENVELOPE_DEPTH = 0.015
 
 
+@compiled
+def _side_maxima(
+    x: Array, y: Array, z: Array, lower: Array, nx: int, nz: int, floor: float
+) -> tuple[Array, Array]:  # pragma: no cover - compiled
+    """The largest ``+y`` and ``-y`` per ``(x, z)`` bin (``-inf``: no point past ``floor`` there).
+
+    Bins of :data:`ENVELOPE_PITCH` from ``lower``, clipped into ``nx x nz``; a point counts on a
+    side when it lies more than ``floor`` out on it.
+    """
+    plus = np.full((nx, nz), -np.inf)
+    minus = np.full((nx, nz), -np.inf)
+    for k in range(x.shape[0]):
+        i = min(max(int((x[k] - lower[0]) / ENVELOPE_PITCH), 0), nx - 1)
+        j = min(max(int((z[k] - lower[1]) / ENVELOPE_PITCH), 0), nz - 1)
+        if y[k] > floor:
+            plus[i, j] = max(plus[i, j], y[k])
+        if -y[k] > floor:
+            minus[i, j] = max(minus[i, j], -y[k])
+    return plus, minus
+
+
 class SurfaceEnvelope:
     """How far out the cloud reaches on each side of the jaw plane, over the face's ``(x, z)``.
 
     The cloud in {O} is binned over ``(x, z)`` (:data:`ENVELOPE_PITCH`); each bin keeps its
     largest ``y`` and its smallest. An open finger sweeping the face must pass outside every point
     of its footprint, so :meth:`reach` gives the largest ``|y|`` over axis-aligned rectangles of
-    the face (a sliding maximum, scipy.ndimage's ``maximum_filter``). Points more than
+    the face (a window's maximum, compiled). Points more than
     :data:`ENVELOPE_DEPTH` inside the faces are left out: a finger's contact is near the face, so
     they cannot reach past it.
 
@@ -190,54 +227,73 @@ class SurfaceEnvelope:
             max(1, int(np.ceil(2 * half_extents[0] / ENVELOPE_PITCH))),
             max(1, int(np.ceil(2 * half_extents[2] / ENVELOPE_PITCH))),
         )
-        ix = np.clip(((local[:, 0] - self.lower[0]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[0] - 1)
-        iz = np.clip(((local[:, 2] - self.lower[1]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[1] - 1)
-        flat = ix * self.shape[1] + iz
-        size = self.shape[0] * self.shape[1]
         # Only the points near the faces can reach past a finger (whose contact is near +-hy); the
         # rest would only lower a bin's maximum below what the contact already reaches.
         floor = max(0.0, float(half_extents[1]) - ENVELOPE_DEPTH)
-        self.plus = np.full(size, -np.inf)  # largest +y per bin
-        self.minus = np.full(size, -np.inf)  # largest -y per bin
-        y = local[:, 1]
-        for out, sign in ((self.plus, 1.0), (self.minus, -1.0)):
-            near = sign * y > floor
-            np.maximum.at(out, flat[near], sign * y[near])
-        self.plus = self.plus.reshape(self.shape)
-        self.minus = self.minus.reshape(self.shape)
-        self._filtered: dict[tuple[int, int], tuple[Array, Array]] = {}
+        self.plus, self.minus = _side_maxima(  # largest +y and largest -y per bin
+            np.ascontiguousarray(local[:, 0]),
+            np.ascontiguousarray(local[:, 1]),
+            np.ascontiguousarray(local[:, 2]),
+            self.lower,
+            self.shape[0],
+            self.shape[1],
+            floor,
+        )
 
     def reach(self, x_lo: Array, x_hi: Array, z_lo: Array, z_hi: Array, y_centre: Array) -> Array:
         """Largest ``|y - y_centre|`` of the points over each rectangle (``-inf`` where none).
 
         The rectangles ``[x_lo, x_hi] x [z_lo, z_hi]`` are arrays of one shape (for example
         (M, approaches)), metres; each column shares one size (a finger's footprint for one
-        approach), so a column is one sliding maximum of the bins. ``y_centre`` broadcasts
-        against them.
+        approach), so a column's rectangles are windows of the bins of one size, centred on the
+        bin of each rectangle's centre (scipy.ndimage's ``maximum_filter`` windows, evaluated at
+        those bins only, in a compiled loop). ``y_centre`` broadcasts against them.
         """
-        from scipy.ndimage import maximum_filter
-
         shape = np.shape(x_lo)
         x_lo, x_hi, z_lo, z_hi = (
             np.asarray(a, dtype=np.float64).reshape(shape[0], -1) for a in (x_lo, x_hi, z_lo, z_hi)
         )
-        out = np.empty(x_lo.shape)
         cx = np.clip(((0.5 * (x_lo + x_hi) - self.lower[0]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[0] - 1)
         cz = np.clip(((0.5 * (z_lo + z_hi) - self.lower[1]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[1] - 1)
-        y = np.broadcast_to(np.asarray(y_centre, dtype=np.float64).reshape(x_lo.shape[0], -1), x_lo.shape)
-        for col in range(x_lo.shape[1]):
-            nx = max(1, int(np.ceil(float(np.max(x_hi[:, col] - x_lo[:, col])) / ENVELOPE_PITCH)) + 1)
-            nz = max(1, int(np.ceil(float(np.max(z_hi[:, col] - z_lo[:, col])) / ENVELOPE_PITCH)) + 1)
-            key = (nx, nz)
-            if key not in self._filtered:  # both sides in one filter call: (2, x, z), nothing across sides
-                both = maximum_filter(
-                    np.stack([self.plus, self.minus]), size=(1, nx, nz), mode="constant", cval=-np.inf
-                )
-                self._filtered[key] = (both[0], both[1])
-            plus, minus = self._filtered[key]
-            i, j = cx[:, col], cz[:, col]
-            out[:, col] = np.maximum(plus[i, j] - y[:, col], minus[i, j] + y[:, col])
-        return out.reshape(shape)
+        y = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(y_centre, dtype=np.float64).reshape(x_lo.shape[0], -1), x_lo.shape)
+        )
+        widths = np.max(x_hi - x_lo, axis=0, initial=0.0)
+        depths = np.max(z_hi - z_lo, axis=0, initial=0.0)
+        nx = np.maximum(1, np.ceil(widths / ENVELOPE_PITCH).astype(np.int64) + 1)
+        nz = np.maximum(1, np.ceil(depths / ENVELOPE_PITCH).astype(np.int64) + 1)
+        return np.asarray(_window_reach(self.plus, self.minus, cx, cz, y, nx, nz).reshape(shape))
+
+
+@compiled
+def _window_reach(
+    plus: Array,
+    minus: Array,
+    cx: NDArray[np.int64],
+    cz: NDArray[np.int64],
+    y: Array,
+    nx: NDArray[np.int64],
+    nz: NDArray[np.int64],
+) -> Array:  # pragma: no cover - compiled
+    """Per rectangle ``(r, c)``: ``max(plus - y, minus + y)`` over the bins of its window.
+
+    Column ``c``'s windows span ``nx[c] x nz[c]`` bins from ``n // 2`` before the centre bin to
+    ``(n - 1) // 2`` after it, clipped to the bins (a ``maximum_filter`` of that size, constant
+    ``-inf`` outside, read at the centre).
+    """
+    rows, cols = cx.shape
+    out = np.empty((rows, cols))
+    for c in range(cols):
+        for r in range(rows):
+            i0, i1 = max(cx[r, c] - nx[c] // 2, 0), min(cx[r, c] + (nx[c] - 1) // 2 + 1, plus.shape[0])
+            j0, j1 = max(cz[r, c] - nz[c] // 2, 0), min(cz[r, c] + (nz[c] - 1) // 2 + 1, plus.shape[1])
+            top_plus, top_minus = -np.inf, -np.inf
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    top_plus = max(top_plus, plus[i, j])
+                    top_minus = max(top_minus, minus[i, j])
+            out[r, c] = max(top_plus - y[r, c], top_minus + y[r, c])
+    return out
 
 
 def _crest_lean(outward: Array, centres: Array) -> Array:

@@ -50,6 +50,24 @@ def network_scorer(name: str = DEFAULT_MODEL) -> NetworkScorer:
     return NetworkScorer(load_model(name))
 
 
+def warm_up(scorer: PairScorer | None = None) -> float:
+    """Plan one synthetic box so the planner's compiled loops exist before the first request.
+
+    numba compiles each kernel (:mod:`screwmetric.compiled`) on its first call, several seconds
+    in all on a fresh machine, or loads it from its cache in a fraction of one; either way a
+    request should not wait for it.
+
+    Returns:
+        Seconds taken.
+    """
+    from screwmetric.geometry.synthetic import sensor_scene
+
+    start = time.perf_counter()
+    scene = sensor_scene(extents=(0.16, 0.06, 0.21), n=2000, noise=0.001, outliers=0.02, table=0.3)
+    plan(scene.points, scene.truth.screw, PlanOptions(env_contacts=scene.truth.env, segment="auto"), scorer=scorer)
+    return time.perf_counter() - start
+
+
 def plan(
     points: NDArray[np.floating[Any]],
     screw: Screw,
@@ -107,7 +125,7 @@ def plan(
     cut = opts.threshold * best
     in_region = kept_scores >= cut
     region = setup.indices[in_region]
-    centroid = np.asarray(setup.points[in_region].mean(axis=0), dtype=np.float64)
+    centroid = np.asarray(in_region @ setup.points, dtype=np.float64) / max(1, int(np.count_nonzero(in_region)))
     lap("region")
 
     poses = rank_poses(face_plans, cut, opts, setup.cloud.noise)

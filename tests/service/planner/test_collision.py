@@ -36,3 +36,15 @@ def test_hand_boxes_geometry():
     # A point between the fingers is free; one inside the palm is not.
     inside = points_in_hand(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, -0.06]]), [palm, left, right])
     assert inside.tolist() == [False, True]
+
+
+def test_the_integral_volume_is_numpys_cumulative_sum(rng):
+    half = np.array([0.05, 0.03, 0.07])
+    points = rng.uniform(-1.3 * half, 1.3 * half, (2000, 3))  # some outside: clipped into the border voxels
+    grid = OccupancyGrid(points, -half, half, 0.004)
+    idx = np.clip(np.floor((points + half) / grid.size).astype(int), 0, grid.counts - 1)
+    occupancy = np.zeros(tuple(grid.counts), dtype=int)
+    np.add.at(occupancy, tuple(idx.T), 1)
+    expected = np.zeros(tuple(grid.counts + 1), dtype=int)
+    expected[1:, 1:, 1:] = occupancy.cumsum(0).cumsum(1).cumsum(2)
+    np.testing.assert_array_equal(grid.integral, expected)

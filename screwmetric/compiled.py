@@ -1,0 +1,25 @@
+"""Compiled loops: numba's ``njit`` with the project's settings, typed for mypy.
+
+A few steps of the planner are loops over every point whose numpy form takes dozens of whole-array
+passes and temporaries each (a voxel neighbourhood count, a per-cell order statistic, an integral
+volume); the plan's latency is mostly such fixed costs (docs/planner.md). numba compiles the loop
+itself to machine code. Every kernel is compiled once per machine (``cache=True`` keeps the code
+beside its module, or under ``NUMBA_CACHE_DIR``) and releases the GIL (``nogil=True``), so the
+service's request threads run kernels side by side. Each kernel sits in the module of its concept,
+next to the function that calls it, and is tested against the numpy form it replaced or an
+independent count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numba
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def compiled(fn: F) -> F:
+    """``numba.njit(cache=True, nogil=True)``: ``fn`` compiled on its first call (nopython mode)."""
+    return cast(F, numba.njit(cache=True, nogil=True)(fn))

@@ -1,0 +1,69 @@
+"""The compiled loops of the outlier filter against brute force and scipy.ndimage."""
+
+import numpy as np
+import pytest
+from scipy.ndimage import binary_dilation, label
+
+from screwmetric.geometry.outliers import (
+    COMPONENT_FRACTION,
+    _neighbourhood_counts,
+    density_outliers,
+    detached_pieces,
+    neighbourhood_density,
+    off_footprint,
+)
+
+
+def test_neighbourhood_counts_are_the_brute_force_counts():
+    rng = np.random.default_rng(5)
+    points = rng.uniform(0.0, 0.05, (600, 3))
+    points[:20] = rng.uniform(-0.03, 0.08, (20, 3))  # some outside the grid: clipped into the padding
+    lower, span, voxel = np.array([0.0, 0.0, 0.0]), np.array([0.05, 0.05, 0.05]), 0.007
+    counts, outside, flat, shape = _neighbourhood_counts(points, lower, span, voxel)
+    dims = np.ceil(span / voxel).astype(int)
+    ijk = np.floor(np.clip((points - lower) / voxel, -1.0, dims)).astype(int) + 1
+    is_out = np.any((ijk == 0) | (ijk == dims + 1), axis=1)
+    np.testing.assert_array_equal(outside, is_out)
+    np.testing.assert_array_equal(flat, np.ravel_multi_index(ijk.T, shape))
+    near = np.all(np.abs(ijk[:, None, :] - ijk[None, :, :]) <= 1, axis=2)  # (N, N): within one voxel
+    np.testing.assert_array_equal(counts, (near & ~is_out[None, :]).sum(axis=1))  # padding holds no count
+
+
+def _clumped_cloud(seed):
+    rng = np.random.default_rng(seed)
+    face = np.column_stack([rng.uniform(0, 0.1, 4000), rng.uniform(0, 0.1, 4000), rng.normal(0, 0.001, 4000)])
+    clumps = [c + rng.normal(0, 0.002, (n, 3)) for c, n in (((0.05, 0.05, 0.03), 60), ((0.13, 0.02, 0.0), 40))]
+    return np.asfortranarray(np.vstack([face, *clumps]))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_detached_pieces_are_scipy_labels_small_pieces(seed):
+    density = neighbourhood_density(_clumped_cloud(seed))
+    keep = ~density_outliers(density)
+    occupied = np.zeros(int(np.prod(density.grid_shape)), dtype=bool)
+    occupied[density.voxel_index[keep]] = True
+    labels, _ = label(occupied.reshape(density.grid_shape), structure=np.ones((3, 3, 3), dtype=bool))
+    point_labels = labels.reshape(-1)[density.voxel_index]
+    sizes = np.bincount(point_labels[keep])
+    expected = keep & (sizes[point_labels] < COMPONENT_FRACTION * sizes[1:].max())
+    got = detached_pieces(density, keep)
+    np.testing.assert_array_equal(got, expected)
+    assert got[-100:].sum() >= 60  # the clumps go
+
+
+def test_off_footprint_is_scipy_dilations_complement():
+    rng = np.random.default_rng(3)
+    box = rng.uniform([0.0, 0.0, 0.0], [0.06, 0.04, 0.1], (3000, 3))
+    table = np.column_stack([rng.uniform(-0.05, 0.11, 500), rng.uniform(-0.05, 0.09, 500), rng.uniform(0, 0.004, 500)])
+    points = np.asfortranarray(np.vstack([box, table]))
+    up = np.array([0.0, 0.0, 1.0])
+    density = neighbourhood_density(points)
+    got = off_footprint(points, up, density)
+    height = points[:, 2]
+    low = height < np.partition(height, 2)[2] + 0.005
+    column = density.voxel_index // density.grid_shape[2]
+    footprint = np.zeros(density.grid_shape[0] * density.grid_shape[1], dtype=bool)
+    footprint[column[~low]] = True
+    grown = binary_dilation(footprint.reshape(density.grid_shape[:2]), structure=np.ones((3, 3), bool)).reshape(-1)
+    np.testing.assert_array_equal(got, low & ~grown[column])
+    assert got[3000:].sum() > 300  # most of the table's points lie off the box's footprint
