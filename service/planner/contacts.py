@@ -22,7 +22,8 @@ so is a body of revolution standing on its axis: an unseen far side of a can is 
 near side), or the box face when neither side is seen. The contact normals stay the box's
 (``+-y``): the fingers' pads are parallel. A noisy face is a layer a few sigma thick: the open
 fingers must pass outside all of it, not just outside its centre, which :class:`SurfaceEnvelope`
-measures over a finger's footprint.
+measures over a finger's footprint
+(:mod:`service.planner.clearance`).
 """
 
 from __future__ import annotations
@@ -139,6 +140,43 @@ def _outer_surface(
     return surface, measured
 
 
+@compiled
+def _side_surfaces(
+    x: Array,
+    y: Array,
+    z: Array,
+    ci: NDArray[np.int64],
+    cj: NDArray[np.int64],
+    lookup: NDArray[np.int64],
+    n_z: int,
+    x_in: float,
+    z_in: float,
+    band: float,
+) -> tuple[Array, NDArray[np.bool_]]:  # pragma: no cover - compiled
+    """Both sides' outer surfaces of the queried cells, shapes (M, 2) (side 0: ``y < 0``).
+
+    A point counts for the query ``lookup[ci * n_z + cj]`` (``-1``: none) when it lies within
+    ``x_in`` and ``z_in`` of the mid-plane's centre (away from the other faces), on its side of
+    the jaw plane, at ``|y|`` out (:func:`_outer_surface`).
+    """
+    m = int(lookup.max()) + 1
+    query = np.empty(x.shape[0], np.int64)
+    outward = np.abs(y)
+    below = np.zeros(x.shape[0], np.bool_)
+    above = np.zeros(x.shape[0], np.bool_)
+    for k in range(x.shape[0]):
+        q = lookup[ci[k] * n_z + cj[k]]
+        query[k] = q
+        if q >= 0 and abs(x[k]) < x_in and abs(z[k]) < z_in:
+            below[k] = y[k] < 0.0
+            above[k] = y[k] > 0.0
+    surfaces = np.full((m, 2), np.nan)
+    seen = np.zeros((m, 2), np.bool_)
+    surfaces[:, 0], seen[:, 0] = _outer_surface(outward, query, below, m, band)
+    surfaces[:, 1], seen[:, 1] = _outer_surface(outward, query, above, m, band)
+    return surfaces, seen
+
+
 def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     """Finger contacts of ``cells`` on the measured surface (module docstring).
 
@@ -163,137 +201,27 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
         return CellContacts(contacts, measured)
     lookup = np.full((xs.shape[0] - 1) * n_z, -1, dtype=np.int64)
     lookup[cells[:, 0] * n_z + cells[:, 1]] = np.arange(m)
-    query = lookup[point_cells[:, 0] * n_z + point_cells[:, 1]]
     band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
-    y = local[:, 1]
-    on_face = (np.abs(local[:, 0]) < half_extents[0] - band) & (np.abs(local[:, 2]) < half_extents[2] - band)
+    surfaces, seen = _side_surfaces(
+        np.ascontiguousarray(local[:, 0]),
+        np.ascontiguousarray(local[:, 1]),
+        np.ascontiguousarray(local[:, 2]),
+        np.ascontiguousarray(point_cells[:, 0]),
+        np.ascontiguousarray(point_cells[:, 1]),
+        lookup,
+        n_z,
+        float(half_extents[0]) - band,
+        float(half_extents[2]) - band,
+        band,
+    )
     for side, sign in ((0, -1.0), (1, 1.0)):
-        pick = (query >= 0) & (sign * y > 0.0) & on_face
-        surface, ok = _outer_surface(np.ascontiguousarray(sign * y), query, pick, m, band)
-        contacts[ok, side, 1] = sign * np.minimum(surface[ok], half_y + band)
+        ok = seen[:, side]
+        contacts[ok, side, 1] = sign * np.minimum(surfaces[ok, side], half_y + band)
         measured[:, side] = ok
     for side in (0, 1):  # one side seen: the other is its mirror
         mirror = ~measured[:, side] & measured[:, 1 - side]
         contacts[mirror, side, 1] = -contacts[mirror, 1 - side, 1]
     return CellContacts(contacts, measured)
-
-
-#: Bin edge of :class:`SurfaceEnvelope`, metres.
-ENVELOPE_PITCH = 0.004
-#: :class:`SurfaceEnvelope` keeps the points within this depth of the box faces, metres.
-ENVELOPE_DEPTH = 0.015
-
-
-@compiled
-def _side_maxima(
-    x: Array, y: Array, z: Array, lower: Array, nx: int, nz: int, floor: float
-) -> tuple[Array, Array]:  # pragma: no cover - compiled
-    """The largest ``+y`` and ``-y`` per ``(x, z)`` bin (``-inf``: no point past ``floor`` there).
-
-    Bins of :data:`ENVELOPE_PITCH` from ``lower``, clipped into ``nx x nz``; a point counts on a
-    side when it lies more than ``floor`` out on it.
-    """
-    plus = np.full((nx, nz), -np.inf)
-    minus = np.full((nx, nz), -np.inf)
-    for k in range(x.shape[0]):
-        i = min(max(int((x[k] - lower[0]) / ENVELOPE_PITCH), 0), nx - 1)
-        j = min(max(int((z[k] - lower[1]) / ENVELOPE_PITCH), 0), nz - 1)
-        if y[k] > floor:
-            plus[i, j] = max(plus[i, j], y[k])
-        if -y[k] > floor:
-            minus[i, j] = max(minus[i, j], -y[k])
-    return plus, minus
-
-
-class SurfaceEnvelope:
-    """How far out the cloud reaches on each side of the jaw plane, over the face's ``(x, z)``.
-
-    The cloud in {O} is binned over ``(x, z)`` (:data:`ENVELOPE_PITCH`); each bin keeps its
-    largest ``y`` and its smallest. An open finger sweeping the face must pass outside every point
-    of its footprint, so :meth:`reach` gives the largest ``|y|`` over axis-aligned rectangles of
-    the face (a window's maximum, compiled). Points more than
-    :data:`ENVELOPE_DEPTH` inside the faces are left out: a finger's contact is near the face, so
-    they cannot reach past it.
-
-    Args:
-        local: The cloud in {O}, shape (N, 3), metres.
-        half_extents: Half the box's sizes in {O}, shape (3,); the bins cover the face
-            ``[-hx, hx] x [-hz, hz]`` (points beyond it fall in the border bins).
-    """
-
-    def __init__(self, local: Array, half_extents: Array) -> None:
-        self.lower = np.array([-half_extents[0], -half_extents[2]])
-        self.shape = (
-            max(1, int(np.ceil(2 * half_extents[0] / ENVELOPE_PITCH))),
-            max(1, int(np.ceil(2 * half_extents[2] / ENVELOPE_PITCH))),
-        )
-        # Only the points near the faces can reach past a finger (whose contact is near +-hy); the
-        # rest would only lower a bin's maximum below what the contact already reaches.
-        floor = max(0.0, float(half_extents[1]) - ENVELOPE_DEPTH)
-        self.plus, self.minus = _side_maxima(  # largest +y and largest -y per bin
-            np.ascontiguousarray(local[:, 0]),
-            np.ascontiguousarray(local[:, 1]),
-            np.ascontiguousarray(local[:, 2]),
-            self.lower,
-            self.shape[0],
-            self.shape[1],
-            floor,
-        )
-
-    def reach(self, x_lo: Array, x_hi: Array, z_lo: Array, z_hi: Array, y_centre: Array) -> Array:
-        """Largest ``|y - y_centre|`` of the points over each rectangle (``-inf`` where none).
-
-        The rectangles ``[x_lo, x_hi] x [z_lo, z_hi]`` are arrays of one shape (for example
-        (M, approaches)), metres; each column shares one size (a finger's footprint for one
-        approach), so a column's rectangles are windows of the bins of one size, centred on the
-        bin of each rectangle's centre (scipy.ndimage's ``maximum_filter`` windows, evaluated at
-        those bins only, in a compiled loop). ``y_centre`` broadcasts against them.
-        """
-        shape = np.shape(x_lo)
-        x_lo, x_hi, z_lo, z_hi = (
-            np.asarray(a, dtype=np.float64).reshape(shape[0], -1) for a in (x_lo, x_hi, z_lo, z_hi)
-        )
-        cx = np.clip(((0.5 * (x_lo + x_hi) - self.lower[0]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[0] - 1)
-        cz = np.clip(((0.5 * (z_lo + z_hi) - self.lower[1]) / ENVELOPE_PITCH).astype(np.int64), 0, self.shape[1] - 1)
-        y = np.ascontiguousarray(
-            np.broadcast_to(np.asarray(y_centre, dtype=np.float64).reshape(x_lo.shape[0], -1), x_lo.shape)
-        )
-        widths = np.max(x_hi - x_lo, axis=0, initial=0.0)
-        depths = np.max(z_hi - z_lo, axis=0, initial=0.0)
-        nx = np.maximum(1, np.ceil(widths / ENVELOPE_PITCH).astype(np.int64) + 1)
-        nz = np.maximum(1, np.ceil(depths / ENVELOPE_PITCH).astype(np.int64) + 1)
-        return np.asarray(_window_reach(self.plus, self.minus, cx, cz, y, nx, nz).reshape(shape))
-
-
-@compiled
-def _window_reach(
-    plus: Array,
-    minus: Array,
-    cx: NDArray[np.int64],
-    cz: NDArray[np.int64],
-    y: Array,
-    nx: NDArray[np.int64],
-    nz: NDArray[np.int64],
-) -> Array:  # pragma: no cover - compiled
-    """Per rectangle ``(r, c)``: ``max(plus - y, minus + y)`` over the bins of its window.
-
-    Column ``c``'s windows span ``nx[c] x nz[c]`` bins from ``n // 2`` before the centre bin to
-    ``(n - 1) // 2`` after it, clipped to the bins (a ``maximum_filter`` of that size, constant
-    ``-inf`` outside, read at the centre).
-    """
-    rows, cols = cx.shape
-    out = np.empty((rows, cols))
-    for c in range(cols):
-        for r in range(rows):
-            i0, i1 = max(cx[r, c] - nx[c] // 2, 0), min(cx[r, c] + (nx[c] - 1) // 2 + 1, plus.shape[0])
-            j0, j1 = max(cz[r, c] - nz[c] // 2, 0), min(cz[r, c] + (nz[c] - 1) // 2 + 1, plus.shape[1])
-            top_plus, top_minus = -np.inf, -np.inf
-            for i in range(i0, i1):
-                for j in range(j0, j1):
-                    top_plus = max(top_plus, plus[i, j])
-                    top_minus = max(top_minus, minus[i, j])
-            out[r, c] = max(top_plus - y[r, c], top_minus + y[r, c])
-    return out
 
 
 def _crest_lean(outward: Array, centres: Array) -> Array:

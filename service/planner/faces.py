@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from screwmetric.compiled import compiled
 from screwmetric.errors import InvalidInputError, ObjectTooWideError, RequestTimeoutError
 from screwmetric.geometry.cloud import check_spans_volume, validate_points
 from screwmetric.geometry.conditioning import CloudReport, condition_cloud
@@ -27,8 +28,9 @@ from screwmetric.geometry.se3 import invert, transform_points
 from screwmetric.geometry.segmentation import SupportPlane
 from screwmetric.socp.normalise import min_max
 from screwmetric.socp.problem import MetricParams
+from service.planner.clearance import SurfaceEnvelope
 from service.planner.collision import OccupancyGrid
-from service.planner.contacts import FaceCloud, SurfaceEnvelope
+from service.planner.contacts import FaceCloud
 from service.planner.scoring import PairScorer, SocpScorer, envelope_violations
 from service.planner.types import ContactFaces, PlanOptions
 
@@ -178,11 +180,35 @@ def _project(grid: FaceGrid, to_object: Array, points: Array) -> tuple[Array, ND
     """The cloud projected on a pair's faces: ``(local, point_cells, occupied)`` (see :class:`FacePlan`)."""
     local = transform_points(to_object, points)
     xs, zs = grid.xs, grid.zs
-    ci = np.clip(np.floor((local[:, 0] - xs[0]) / (xs[1] - xs[0])).astype(np.int64), 0, xs.shape[0] - 2)
-    cj = np.clip(np.floor((local[:, 2] - zs[0]) / (zs[1] - zs[0])).astype(np.int64), 0, zs.shape[0] - 2)
-    occupied = np.zeros((xs.shape[0] - 1, zs.shape[0] - 1), dtype=bool)
-    occupied[ci, cj] = True
-    return local, np.stack([ci, cj]).T, occupied  # point cells (N, 2), by column
+    cells, occupied = _cells_of(
+        np.ascontiguousarray(local[:, 0]),
+        np.ascontiguousarray(local[:, 2]),
+        float(xs[0]),
+        float(xs[1] - xs[0]),
+        xs.shape[0] - 1,
+        float(zs[0]),
+        float(zs[1] - zs[0]),
+        zs.shape[0] - 1,
+    )
+    return local, cells.T, occupied  # point cells (N, 2), by column
+
+
+@compiled
+def _cells_of(
+    x: Array, z: Array, x0: float, dx: float, nx: int, z0: float, dz: float, nz: int
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:  # pragma: no cover - compiled
+    """Each point's grid cell, shape (2, N), and which cells hold a point, shape (nx, nz).
+
+    The cell is ``(floor((x - x0) / dx), floor((z - z0) / dz))``, clipped into ``nx x nz``.
+    """
+    cells = np.empty((2, x.shape[0]), np.int64)
+    occupied = np.zeros((nx, nz), np.bool_)
+    for k in range(x.shape[0]):
+        i = min(max(int(np.floor((x[k] - x0) / dx)), 0), nx - 1)
+        j = min(max(int(np.floor((z[k] - z0) / dz)), 0), nz - 1)
+        cells[0, k], cells[1, k] = i, j
+        occupied[i, j] = True
+    return cells, occupied
 
 
 @dataclass(frozen=True)

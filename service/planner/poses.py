@@ -10,7 +10,7 @@ approaches first, then nearness to the best cell.
 
 The opening is the pose's own: the fingers open past the measured surface by the hand's
 clearance (or by two noise sigmas, where the measurement is that uncertain), and past every point
-of their footprint (:class:`~service.planner.contacts.SurfaceEnvelope`) but those within three
+of their footprint (:class:`~service.planner.clearance.SurfaceEnvelope`) but those within three
 sigmas of it: a noisy face is a layer whose outermost points are noise, not matter. A pose whose
 opening would exceed the hand's is dropped.
 """
