@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import base64
 import binascii
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -14,11 +14,11 @@ from screwmetric.errors import InvalidPointsError, InvalidScrewError
 from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.pivot import EnvContact
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
-from screwmetric.geometry.se3 import pose_from_matrix
+from screwmetric.geometry.se3 import pose_from_matrix, quaternions_from_rotations
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
-from service.planner.types import GridCells, PlanOptions, PlanResult
+from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult
 from service.schemas import (
     INCLUDE_PARTS,
     CloudIn,
@@ -190,6 +190,38 @@ def _region_to_body(result: PlanResult, with_points: bool) -> dict[str, Any]:
     }
 
 
+def _poses_to_body(poses: Sequence[GraspPose]) -> list[dict[str, Any]]:
+    """The poses of a plan body: each field of every pose converted in one array operation."""
+    if not poses:
+        return []
+    matrix = np.stack([p.matrix for p in poses])  # (n, 4, 4)
+    pregrasp = np.stack([p.pregrasp_matrix for p in poses])
+    quaternions = quaternions_from_rotations(np.concatenate([matrix[:, :3, :3], pregrasp[:, :3, :3]]))
+    columns = {
+        "score": _wire([p.score for p in poses]),
+        "position": _wire(matrix[:, :3, 3]),
+        "quaternion_xyzw": _wire(quaternions[: len(poses)]),
+        "matrix": _wire(matrix),
+        "pregrasp_position": _wire(pregrasp[:, :3, 3]),
+        "pregrasp_quaternion_xyzw": _wire(quaternions[len(poses) :]),
+        "approach": _wire(np.stack([p.approach for p in poses])),
+        "closing": _wire(np.stack([p.closing for p in poses])),
+        "width": _wire([p.width for p in poses]),
+        "contacts": _wire(np.stack([p.contacts for p in poses])),
+    }
+    return [
+        {
+            "rank": p.rank,
+            **{name: values[k] for name, values in columns.items()},
+            "approach_face": p.approach_face,
+            "faces": p.faces,
+            "certificate": None if p.certificate is None else _metric_body(p.certificate),
+            "eta": p.eta,
+        }
+        for k, p in enumerate(poses)
+    ]
+
+
 def plan_result_to_body(
     result: PlanResult, frame_id: str, bbox_method: str = "gravity", include: Iterable[IncludePart] = ()
 ) -> dict[str, Any]:
@@ -203,29 +235,7 @@ def plan_result_to_body(
     """
     parts = [part for part in INCLUDE_PARTS if part in set(include)]
     box = result.bounding_box
-    poses = []
-    for p in result.poses:
-        pose = pose_from_matrix(p.matrix, validate=False)
-        pre = pose_from_matrix(p.pregrasp_matrix, validate=False)
-        poses.append(
-            {
-                "rank": p.rank,
-                "score": _wire(p.score),
-                "position": _wire(pose.position),
-                "quaternion_xyzw": _wire(pose.quaternion_xyzw),
-                "matrix": _wire(p.matrix),
-                "pregrasp_position": _wire(pre.position),
-                "pregrasp_quaternion_xyzw": _wire(pre.quaternion_xyzw),
-                "approach": _wire(p.approach),
-                "closing": _wire(p.closing),
-                "width": _wire(p.width),
-                "contacts": _wire(p.contacts),
-                "approach_face": p.approach_face,
-                "faces": p.faces,
-                "certificate": None if p.certificate is None else _metric_body(p.certificate),
-                "eta": p.eta,
-            }
-        )
+    poses = _poses_to_body(result.poses)
     return {
         "frame_id": frame_id,
         "conventions": CONVENTIONS,

@@ -176,6 +176,19 @@ def quaternion_from_rotation(rotation: ArrayLike, *, validate: bool = True) -> V
     return np.asarray(quat, dtype=np.float64)
 
 
+def quaternions_from_rotations(rotations: ArrayLike) -> NDArray[np.float64]:
+    """:func:`quaternion_from_rotation` of a batch built as rotations, one scipy call for all.
+
+    Args:
+        rotations: Shape (n, 3, 3), proper rotations (not checked: matrices the planner built).
+
+    Returns:
+        Shape (n, 4), ``(x, y, z, w)`` in the same canonical form.
+    """
+    r = np.asarray(rotations, dtype=np.float64).reshape(-1, 3, 3)
+    return np.asarray(Rotation.from_matrix(r, assume_valid=True).as_quat(canonical=True), dtype=np.float64)
+
+
 def matrix_from_pose(position: ArrayLike, quaternion_xyzw: ArrayLike) -> Matrix:
     """``[[R(q), p], [0, 1]]`` from a position (3,) and a quaternion ``(x, y, z, w)``, shape (4, 4)."""
     p = np.asarray(position, dtype=np.float64)
