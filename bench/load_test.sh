@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# 16 concurrent clients for 60 s against `screwgrasp serve` on loopback, driven by locust.
+# 32 concurrent clients (the default) for 60 s against `screwgrasp serve` on loopback, driven by locust.
 #   bench/load_test.sh [USERS] [SECONDS] [WORKERS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-users="${1:-16}"; seconds="${2:-60}"; workers="${3:-2}"
+users="${1:-32}"; seconds="${2:-60}"; workers="${3:-2}"
 port=$(.venv/bin/python -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 mkdir -p out
 SCREWGRASP_LOG_LEVEL=WARNING .venv/bin/screwgrasp serve --port "$port" --grpc-port 0 --workers "$workers" &
@@ -15,5 +15,17 @@ for _ in $(seq 1 600); do
   [ "$ok" -ge 20 ] && break
   sleep 0.2
 done
+start=$(date +%s.%N)
 .venv/bin/locust -f bench/locustfile.py --headless -u "$users" -r "$users" -t "${seconds}s" \
   --host "http://127.0.0.1:$port" --csv out/locust --only-summary 2>&1 | tail -n 20
+end=$(date +%s.%N)
+# The load generator's CPU: the shell's reaped children (locust, curl; the server is not reaped yet).
+times > out/locust_times.txt  # in this shell: a subshell has reaped no child
+.venv/bin/python - "$start" "$end" "$(tail -n 1 out/locust_times.txt)" "$(nproc)" > out/locust_cpu.json <<'PY'
+import json, re, sys
+start, end, children, cores = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3], int(sys.argv[4])
+cpu = sum(int(m) * 60 + float(s) for m, s in re.findall(r"(\d+)m([\d.]+)s", children))
+wall = end - start
+print(json.dumps({"wall_s": wall, "cpu_s": cpu, "cores": cores, "share_of_cores": cpu / (wall * cores)}))
+PY
+echo "load generator: $(cat out/locust_cpu.json)"

@@ -236,7 +236,11 @@ def weights_by_family(card: Mapping[str, Any]) -> str:
 
 def _model_eval_table(doc: Mapping[str, Any]) -> str:
     """docs/network.md: both shipped models ranked on fresh cuboids of each family (``model eval``)."""
-    labels = {"v1": "v1 (pivots)", "v2": "v2 (every screw family)"}
+    labels = {
+        "v1": "v1 (pivots)",
+        "v2": "v2 (every screw family)",
+        "v3": "v3 (thin and short boxes, every screw family)",
+    }
     rows = []
     for run in runs_of(doc, "model-eval"):
         r, models = run.raw, run.raw["models"]
@@ -295,8 +299,10 @@ def _load_table(doc: Mapping[str, Any]) -> str:
     r = _raw(doc, "load")
     row = [f"{int(r['Request Count']):,}", f"**{int(r['Failure Count'])}**", f"{r['Requests/s']:.1f}"]
     row += [f"{r[k]:.0f}" for k in ("50%", "95%", "99%", "Max Response Time")]
-    head = ["requests", "failures", "req/s", "median (ms)", "p95 (ms)", "p99 (ms)", "max (ms)"]
-    return _measured(doc, "load", head, ["---:"] * 7, [row])
+    generator = r.get("load_generator")
+    row.append("–" if generator is None else f"{100 * generator['share_of_cores']:.0f} %")
+    head = ["requests", "failures", "req/s", "median (ms)", "p95 (ms)", "p99 (ms)", "max (ms)", "locust's CPU"]
+    return _measured(doc, "load", head, ["---:"] * 8, [row])
 
 
 def _load_queue(doc: Mapping[str, Any]) -> str:

@@ -256,8 +256,8 @@ REGISTRY: tuple[Measurement, ...] = (
     Measurement(
         "model-eval",
         "network ranking, 20 fresh cuboids of each family",
-        tuple(f"screwgrasp model eval --family {f} --cuboids 20 --json" for f in ("v1", "v2")),
-        60,
+        tuple(f"screwgrasp model eval --family {f} --cuboids 20 --json" for f in ("v1", "v2", "v3")),
+        240,
         _model_eval,
     ),
     Measurement(
@@ -298,12 +298,12 @@ REGISTRY: tuple[Measurement, ...] = (
     ),
     Measurement(
         "load",
-        "load, 16 clients × 60 s, 2 service workers (locust)",
-        ("bench/load_test.sh 16 60 2",),
+        "load, 32 clients × 60 s, 2 service workers (locust)",
+        ("bench/load_test.sh 32 60 2",),
         70,
         _load,
-        read=read_locust_csv("out/locust_stats.csv"),
-        fresh=("out/locust_stats.csv",),
+        read=read_locust_csv("out/locust_stats.csv", cpu="out/locust_cpu.json"),
+        fresh=("out/locust_stats.csv", "out/locust_cpu.json"),
     ),
     Measurement(
         "fge-worker",

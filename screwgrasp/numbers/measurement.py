@@ -114,15 +114,22 @@ def _number(text: str) -> float | str:
         return text
 
 
-def read_locust_csv(path: str) -> Reader:
-    """A reader of the ``Aggregated`` row of a locust ``--csv`` stats file at ``path`` (relative to the run)."""
+def read_locust_csv(path: str, cpu: str | None = None) -> Reader:
+    """A reader of the ``Aggregated`` row of a locust ``--csv`` stats file at ``path`` (relative to the run).
+
+    ``cpu``: a JSON file the run wrote beside it (``bench/load_test.sh``: the load generator's CPU
+    seconds and share of the cores), merged in under ``load_generator``.
+    """
 
     def read(stdout: str, cwd: Path) -> Any:
         with (cwd / path).open(newline="") as handle:
             rows = list(csv.DictReader(handle))
         for row in rows:
             if row.get("Name") == "Aggregated":
-                return {key: _number(value) for key, value in row.items() if key}
+                out = {key: _number(value) for key, value in row.items() if key}
+                if cpu is not None:
+                    out["load_generator"] = json.loads((cwd / cpu).read_text())
+                return out
         raise ValueError(f"{path} has no Aggregated row")
 
     return read
