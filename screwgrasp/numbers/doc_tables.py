@@ -236,11 +236,7 @@ def weights_by_family(card: Mapping[str, Any]) -> str:
 
 def _model_eval_table(doc: Mapping[str, Any]) -> str:
     """docs/network.md: both shipped models ranked on fresh cuboids of each family (``model eval``)."""
-    labels = {
-        "v1": "v1 (pivots)",
-        "v2": "v2 (every screw family)",
-        "v3": "v3 (thin and short boxes, every screw family)",
-    }
+    labels = {"v1": "v1 (pivots)", "v2": "v2 (every screw family)", "v3": "v3 (thin and short boxes, all screws)"}
     rows = []
     for run in runs_of(doc, "model-eval"):
         r, models = run.raw, run.raw["models"]
