@@ -33,11 +33,13 @@ COPY service ./service
 COPY sim_harness ./sim_harness
 COPY screwgrasp ./screwgrasp
 COPY client ./client
+# The warm-up compiles the planner's numba loops into NUMBA_CACHE_DIR from the installed package
+# (run from / so that it imports site-packages, as the entrypoint does, not /app's sources).
 RUN pip install -c constraints.txt grpcio-tools \
     && scripts/gen_proto.sh python service/grpc/gen \
     && pip install -c constraints.txt . \
     && pip install -c constraints.txt ./client \
-    && python -c "from service.planner.pipeline import warm_up, network_scorer; warm_up(network_scorer())" \
+    && (cd / && python -c "from service.planner.pipeline import warm_up, network_scorer; warm_up(network_scorer())") \
     && useradd --create-home --uid 10001 --shell /usr/sbin/nologin screwgrasp \
     && chown -R screwgrasp:screwgrasp /app/.numba-cache \
     && mkdir -p /data && chown screwgrasp:screwgrasp /data
