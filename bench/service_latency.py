@@ -32,6 +32,7 @@ def start_server(port: int, grpc_port: int) -> subprocess.Popen[bytes]:
     """``screwgrasp serve`` in a subprocess, returned once /readyz answers 200."""
     env = {**os.environ, "SCREWGRASP_LOG_LEVEL": "WARNING"}
     cmd = [sys.executable, "-m", "screwgrasp", "serve", "--port", str(port), "--grpc-port", str(grpc_port)]
+    cmd += ["--workers", "1"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     with GraspClient(f"http://127.0.0.1:{port}") as client:
         deadline = time.time() + 120

@@ -57,7 +57,8 @@ def local_service(
         "SCREWGRASP_LOG_LEVEL": "WARNING",
     }
     log = (work / "service.log").open("ab")
-    proc = subprocess.Popen([sys.executable, "-m", "screwgrasp", "serve"], env=env, stdout=log, stderr=log)
+    command = [sys.executable, "-m", "screwgrasp", "serve", "--workers", "1"]  # one client: one process serves it
+    proc = subprocess.Popen(command, env=env, stdout=log, stderr=log)
     url = f"http://127.0.0.1:{port}"
     try:
         with GraspClient(url, retries=0, timeout=2.0) as client:
