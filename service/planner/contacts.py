@@ -114,25 +114,30 @@ def _outer_surface(
             counts[group[k] + 1] += 1
     starts = np.cumsum(counts)
     fill = starts[:-1].copy()
-    keys = np.empty(starts[-1])
     values = np.empty(starts[-1])
     for k in range(outward.shape[0]):
         if pick[k]:
-            g = group[k]
-            keys[fill[g]] = g * 4.0 - outward[k]
-            values[fill[g]] = -outward[k]
-            fill[g] += 1
+            values[fill[group[k]]] = -outward[k]
+            fill[group[k]] += 1
     surface = np.full(n_groups, np.nan)
     measured = np.zeros(n_groups, np.bool_)
     for g in range(n_groups):
         a, n = starts[g], starts[g + 1] - starts[g]
         if n < MIN_POINTS:
             continue
-        order = np.argsort(keys[a : a + n])
-        key, v = keys[a : a + n][order], values[a : a + n][order]
+        v = values[a : a + n]
+        if n <= 64:  # insertion sort, in place: faster than a general sort on a cell's few points
+            for i in range(1, n):
+                x, j = v[i], i - 1
+                while j >= 0 and v[j] > x:
+                    v[j + 1] = v[j]
+                    j -= 1
+                v[j + 1] = x
+        else:
+            v.sort()  # in place; g * 4 + v is then in order too (adding a constant keeps the order)
         limit = g * 4.0 + v[int(np.floor(OUTER_FRACTION * (n - 1)))] + band
         layer = 0
-        while layer < n and key[layer] <= limit:
+        while layer < n and g * 4.0 + v[layer] <= limit:
             layer += 1
         layer = max(layer, 1)
         surface[g] = -0.5 * (v[(layer - 1) // 2] + v[layer // 2])
