@@ -21,7 +21,7 @@ start=$(date +%s.%N)
 end=$(date +%s.%N)
 # The load generator's CPU: the shell's reaped children (locust, curl; the server is not reaped yet).
 times > out/locust_times.txt  # in this shell: a subshell has reaped no child
-.venv/bin/python - "$start" "$end" "$(tail -n 1 out/locust_times.txt)" "$(nproc)" > out/locust_cpu.json <<'PY'
+.venv/bin/python - "$start" "$end" "$(tail -n 1 out/locust_times.txt)" "$(getconf _NPROCESSORS_ONLN)" > out/locust_cpu.json <<'PY'
 import json, re, sys
 start, end, children, cores = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 cpu = sum(int(m) * 60 + float(s) for m, s in re.findall(r"(\d+)m([\d.]+)s", children))
