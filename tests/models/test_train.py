@@ -132,6 +132,25 @@ def _write_model_dir(weights_dir, name, net):
     return d / "model.safetensors"
 
 
+def _saturated_init(tmp_path, seed, standardisation=None):
+    """A width-8 network whose output is saturated (zero head weights, bias 100: zero gradient),
+    written as the model ``saturated`` under ``tmp_path / "weights"``; returns that directory and
+    its parameters as saved."""
+    from safetensors.torch import load_file
+
+    from models.network import MetricNet
+
+    torch.manual_seed(seed)
+    net = MetricNet(NetworkConfig(width=8))
+    if standardisation is not None:
+        net.set_standardisation(*standardisation)
+    with torch.no_grad():
+        net.head.weight.zero_()
+        net.head.bias.fill_(100.0)
+    weights = tmp_path / "weights"
+    return weights, load_file(str(_write_model_dir(weights, "saturated", net)))
+
+
 def test_keep_best_writes_the_weights_of_the_lowest_held_out_loss(tmp_path):
     dirs = [SAMPLE / "v1", SAMPLE / "v2"]
     # A large lr so the held-out curve is not monotone: the best epoch is not the last.
@@ -226,18 +245,8 @@ def test_adam_weight_decay_is_decoupled_shrinking_parameters_of_zero_gradient_ge
     and move each parameter by about ``lr`` per step whatever its size."""
     from safetensors.torch import load_file
 
-    from models.network import MetricNet
-
-    torch.manual_seed(5)
-    net = MetricNet(NetworkConfig(width=8))
     x, _, _ = _held_out_rows([SAMPLE / "v1"])
-    net.set_standardisation(x.mean(0), x.std(0))
-    with torch.no_grad():
-        net.head.weight.zero_()
-        net.head.bias.fill_(100.0)
-    weights = tmp_path / "weights"
-    init_file = _write_model_dir(weights, "saturated", net)
-    p0 = load_file(str(init_file))
+    weights, p0 = _saturated_init(tmp_path, 5, (x.mean(0), x.std(0)))
     lr, wd, epochs, batch = 0.01, 2.0, 2, 150
     for decay in (0.0, wd):
         cfg = TrainConfig(
@@ -266,16 +275,7 @@ def test_sgd_weight_decay_is_an_l2_term_in_the_gradient(tmp_path):
     parameter, solved here by iterating the 2 x 2 matrix in float64)."""
     from safetensors.torch import load_file
 
-    from models.network import MetricNet
-
-    torch.manual_seed(6)
-    net = MetricNet(NetworkConfig(width=8))
-    with torch.no_grad():
-        net.head.weight.zero_()
-        net.head.bias.fill_(100.0)
-    weights = tmp_path / "weights"
-    init_file = _write_model_dir(weights, "saturated", net)
-    p0 = load_file(str(init_file))
+    weights, p0 = _saturated_init(tmp_path, 6)
     lr, wd, mu, batch = 0.01, 1.0, 0.9, 150
     cfg = TrainConfig(
         optimizer="sgd", lr=lr, momentum=mu, weight_decay=wd, epochs=1, batch_size=batch, network=NetworkConfig(width=8)
