@@ -25,6 +25,11 @@ from numpy.typing import ArrayLike
 POUR_LIFT = 0.05
 #: Half side of the cube a ``random`` screw's point is drawn from, metres (models.data.screws).
 RANDOM_POINT_HALF = 0.1
+#: The friction draws' range stated in the envelope: this many standard deviations either side of
+#: their mean (clipped at their floor): 4 sigma holds all but 6e-5 of the draws.
+MU_SIGMAS = 4.0
+#: The parameters the data held fixed (at :class:`~screwmetric.socp.problem.MetricParams`' defaults).
+FIXED_PARAMETERS = ("mu_env", "e_r", "f_max", "mass", "gravity", "com")
 
 
 @dataclass(frozen=True)
@@ -37,6 +42,11 @@ class TrainingEnvelope:
         axis_distance_max: The farthest any training screw's axis passed from the box centre, metres.
         screw_families: The screw families drawn (``pivot``, ``horizontal``, ``pour``, ...).
         env_contacts: ``pivot_edge_ends`` (the only environment contacts in the data), or ``none``.
+        mu_range: The finger friction the labels were averaged over, ``(low, high)``
+            (:data:`MU_SIGMAS` of the draws), or ``None`` where the card does not say.
+        fixed_params: The other SOCP parameters, held at one value in all the data:
+            ``((name, value), ...)`` with :data:`FIXED_PARAMETERS`' names (``gravity`` and ``com``
+            in {O}); empty where the card does not say.
     """
 
     extents_low: tuple[float, float, float]
@@ -44,12 +54,20 @@ class TrainingEnvelope:
     axis_distance_max: float
     screw_families: tuple[str, ...]
     env_contacts: str = "pivot_edge_ends"
+    mu_range: tuple[float, float] | None = None
+    fixed_params: tuple[tuple[str, float | tuple[float, ...]], ...] = ()
 
     @classmethod
     def from_box_ranges(
-        cls, ranges: Iterable[tuple[ArrayLike, ArrayLike]], screw_families: Iterable[str]
+        cls,
+        ranges: Iterable[tuple[ArrayLike, ArrayLike]],
+        screw_families: Iterable[str],
+        mu_range: tuple[float, float] | None = None,
+        fixed_params: Mapping[str, float | tuple[float, ...]] | None = None,
     ) -> TrainingEnvelope:
         """The union of families' box ranges ``(low, high)`` and their screw families.
+
+        ``mu_range`` and ``fixed_params`` are the parameters the labels were computed with.
 
         The axis bound is the largest of the families' (models.data.screws): a ``random`` axis
         passes through a point of the cube ``[-0.1, 0.1]^3`` (at most ``0.1 sqrt 3`` away), a
@@ -71,6 +89,10 @@ class TrainingEnvelope:
             max(reach),
             families,
             "pivot_edge_ends" if "pivot" in families else "none",
+            mu_range,
+            tuple((name, fixed_params[name]) for name in FIXED_PARAMETERS if name in fixed_params)
+            if fixed_params
+            else (),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -81,6 +103,8 @@ class TrainingEnvelope:
             "axis_distance_max_m": self.axis_distance_max,
             "screw_families": list(self.screw_families),
             "env_contacts": self.env_contacts,
+            "mu_range": None if self.mu_range is None else list(self.mu_range),
+            "fixed_params": {name: list(v) if isinstance(v, tuple) else v for name, v in self.fixed_params},
         }
 
     @classmethod
@@ -93,6 +117,11 @@ class TrainingEnvelope:
             float(data["axis_distance_max_m"]),
             tuple(str(f) for f in data["screw_families"]),
             str(data.get("env_contacts", "pivot_edge_ends")),
+            None if data.get("mu_range") is None else (float(data["mu_range"][0]), float(data["mu_range"][1])),
+            tuple(
+                (name, tuple(float(x) for x in v) if isinstance(v, list) else float(v))
+                for name, v in (data.get("fixed_params") or {}).items()
+            ),
         )
 
     def box_violations(self, extents: ArrayLike) -> list[str]:
@@ -106,6 +135,27 @@ class TrainingEnvelope:
                 out.append(
                     f"the box's {name} side is {1e3 * sides[axis]:.1f} mm, outside the training data's "
                     f"{1e3 * lo:.0f}-{1e3 * hi:.0f} mm"
+                )
+        return out
+
+    def parameter_violations(self, params: Mapping[str, Any]) -> list[str]:
+        """Why a plan's SOCP parameters (``MetricParams`` as a mapping of its fields) lie outside.
+
+        The friction must fall in :attr:`mu_range`; every parameter the data held fixed must be
+        that value (to 1e-9). A card that states neither checks nothing.
+        """
+        out = []
+        if self.mu_range is not None and not self.mu_range[0] <= float(params["mu"]) <= self.mu_range[1]:
+            out.append(
+                f"the finger friction mu = {float(params['mu']):.3f} is outside the training data's "
+                f"{self.mu_range[0]:.2f}-{self.mu_range[1]:.2f}"
+            )
+        for name, trained in self.fixed_params:
+            value = np.asarray(params[name], dtype=float)
+            if value.shape != np.shape(trained) or not np.allclose(value, trained, rtol=0.0, atol=1e-9):
+                shown = list(trained) if isinstance(trained, tuple) else trained
+                out.append(
+                    f"{name} = {value.tolist()} differs from the training data's {shown} (the network saw only that)"
                 )
         return out
 

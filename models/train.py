@@ -30,11 +30,12 @@ from safetensors.torch import save_file
 
 from models.data.chunks import family_screw_families, family_spec
 from models.data.generate import load_dataset
-from models.envelope import TrainingEnvelope
+from models.envelope import MU_SIGMAS, TrainingEnvelope
 from models.features import FEATURE_NAMES
 from models.metrics import group_metrics
 from models.network import MetricNet, NetworkConfig
 from screwmetric.errors import InvalidInputError
+from screwmetric.socp.problem import MetricParams
 
 WEIGHTS_FILE = "model.safetensors"
 CARD_FILE = "card.json"
@@ -200,7 +201,9 @@ def training_envelope(families: Sequence[str]) -> TrainingEnvelope:
     """The envelope of a network trained on data ``families``: their box ranges and screw families.
 
     The union of each family's ``(extents_low, extents_high)`` (:data:`models.data.chunks.FAMILY_SPECS`)
-    and of their screw families (``pivot`` for v1, the eight v2 screws for v2 and v3); the card's
+    and of their screw families (``pivot`` for v1, the eight v2 screws for v2 and v3); the friction
+    draws' range (:data:`~models.envelope.MU_SIGMAS` sigmas of each family's draws, clipped at their
+    floor) and the SOCP parameters the labels held fixed (``MetricParams``' defaults); the card's
     ``envelope`` is its :meth:`~models.envelope.TrainingEnvelope.to_dict`.
 
     Raises:
@@ -210,7 +213,15 @@ def training_envelope(families: Sequence[str]) -> TrainingEnvelope:
         raise InvalidInputError("a training envelope needs at least one data family", field="families")
     specs = [family_spec(f) for f in families]
     screws = [s for f in families for s in family_screw_families(f)]
-    return TrainingEnvelope.from_box_ranges([(spec.extents_low, spec.extents_high) for spec in specs], screws)
+    mu_low = round(min(max(s.mu_min, s.mu_mean - MU_SIGMAS * s.mu_std) for s in specs), 9)
+    mu_high = round(max(s.mu_mean + MU_SIGMAS * s.mu_std for s in specs), 9)
+    defaults = asdict(MetricParams())  # the labels' other parameters (models.data.chunks)
+    fixed = {
+        name: tuple(v) if isinstance(v, (list, tuple)) else float(v) for name, v in defaults.items() if name != "mu"
+    }
+    return TrainingEnvelope.from_box_ranges(
+        [(spec.extents_low, spec.extents_high) for spec in specs], screws, (mu_low, mu_high), fixed
+    )
 
 
 def _plot_curve(path: Path, curve: list[dict[str, float]], title: str, kept: int | None = None) -> None:

@@ -11,7 +11,7 @@ cell scores of step 5.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -338,15 +338,17 @@ def prepare(
 def scorer_for(setup: PlanSetup, scorer: PairScorer, params: MetricParams) -> tuple[PairScorer, str | None]:
     """The scorer a plan uses, and why when it is not the one asked for.
 
-    A network scorer whose training envelope a face pair's box, its screw or its environment
-    contacts fall outside (:func:`~service.planner.scoring.envelope_violations`) gives way to the
+    A network scorer whose training envelope the plan's SOCP parameters (friction outside the
+    draws, or a mass, centre of mass, gravity, force limit or torsion radius the data never had:
+    :meth:`~models.envelope.TrainingEnvelope.parameter_violations`), a face pair's box, its screw
+    or its environment contacts fall outside (:func:`~service.planner.scoring.envelope_violations`) gives way to the
     exact SOCP for the whole plan (the pairs' scores are normalised together, so one scale for
     all); the reason names what lay outside. Any other scorer is kept, with no reason.
     """
     envelope = getattr(scorer, "envelope", None)
     if envelope is None:
         return scorer, None
-    reasons: list[str] = []
+    reasons: list[str] = envelope.parameter_violations(asdict(params))
     for fp in setup.faces:
         reasons += envelope_violations(envelope, fp.faces.frame.extents, fp.screw, fp.env_points)
     if not reasons:

@@ -128,3 +128,40 @@ def test_the_envelope_names_every_side_outside_it():
     assert len(reasons) == 3
     assert env.axis_violation(0.1) is None and env.axis_violation(0.5) is not None
     assert TrainingEnvelope.from_dict(env.to_dict()) == env
+
+
+def test_a_load_the_data_never_had_is_scored_exactly_and_named():
+    """The network's labels were computed at 0.5 kg and friction 0.1-0.5 (the card's envelope):
+    a 2 kg object, or friction 0.8, is outside it; friction 0.35 is inside."""
+    from service.planner.pipeline import network_scorer
+
+    shipped = network_scorer()
+    assert shipped.envelope is not None and shipped.envelope.mu_range == (0.1, 0.5)
+    scene = sensor_scene(BOX, n=6000, noise=0.001, seed=1)
+    base = PlanOptions(env_contacts=scene.truth.env)
+    heavy = dataclasses.replace(base, params=dataclasses.replace(base.params, mass=2.0))
+    result = plan(scene.points, scene.truth.screw, heavy, scorer=shipped)
+    assert result.scorer == "socp" and "mass = 2.0 differs" in (result.scorer_reason or "")
+    slippery = dataclasses.replace(base, params=dataclasses.replace(base.params, mu=0.8))
+    assert "friction mu = 0.800" in (
+        plan(scene.points, scene.truth.screw, slippery, scorer=shipped).scorer_reason or ""
+    )
+    usual = dataclasses.replace(base, params=dataclasses.replace(base.params, mu=0.35))
+    assert plan(scene.points, scene.truth.screw, usual, scorer=shipped).scorer == "network"
+
+
+def test_the_parameter_ranges_come_from_the_families_draws():
+    from models.train import training_envelope
+
+    spec = FAMILY_SPECS["v2"]
+    env = training_envelope(["v1", "v2"])
+    assert env.mu_range == pytest.approx((spec.mu_mean - 4 * spec.mu_std, spec.mu_mean + 4 * spec.mu_std))
+    assert dict(env.fixed_params)["mass"] == 0.5 and dict(env.fixed_params)["gravity"] == (0.0, 0.0, -9.81)
+    assert TrainingEnvelope.from_dict(env.to_dict()) == env
+    assert env.parameter_violations({**dataclasses.asdict(base_params()), "com": (0.0, 0.0, 0.02)})
+
+
+def base_params():
+    from screwmetric.socp.problem import MetricParams
+
+    return MetricParams()
