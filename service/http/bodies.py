@@ -80,6 +80,7 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
         InvalidInputError: an unknown key or a malformed value.
     """
     data: dict[str, object] = {}
+    lists: dict[str, list[str]] = {}
     screw: dict[str, list[float]] = {}
     env: list[dict[str, list[float]]] = []
     for key, value in items:
@@ -93,9 +94,7 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
         elif key in _SCALAR_KEYS:
             data[key] = value
         elif key in _LIST_KEYS:  # "a,b", or the key repeated
-            listed = data.setdefault(key, [])
-            assert isinstance(listed, list)
-            listed.extend(v for v in value.replace(" ", ",").split(",") if v)
+            lists.setdefault(key, []).extend(v for v in value.replace(" ", ",").split(",") if v)
         elif key in _OBJECT_KEYS:
             try:
                 data[key] = json.loads(value)
@@ -103,6 +102,7 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
                 raise InvalidInputError(f"{key} must be a JSON object, got {value!r}", field=key) from exc
         else:
             raise InvalidInputError(f"unknown query parameter {key!r}", field=key)
+    data.update(lists)
     data["screw"] = screw
     data["env_contacts"] = env
     try:
