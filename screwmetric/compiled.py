@@ -16,6 +16,8 @@ from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
 import numba
+import numpy as np
+from numpy.typing import NDArray
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -23,3 +25,13 @@ F = TypeVar("F", bound=Callable[..., Any])
 def compiled(fn: F) -> F:
     """``numba.njit(cache=True, nogil=True)``: ``fn`` compiled on its first call (nopython mode)."""
     return cast(F, numba.njit(cache=True, nogil=True)(fn))
+
+
+def columns(array: NDArray[Any], *which: int) -> tuple[NDArray[Any], ...]:
+    """Columns of an (N, K) array as contiguous 1-D arrays, the kernels' arguments (all when none named).
+
+    A column-major array (the planner's clouds, :func:`~screwmetric.geometry.cloud.validate_points`)
+    gives views, no copies.
+    """
+    picked = which or tuple(range(array.shape[1]))
+    return tuple(np.ascontiguousarray(array[:, k]) for k in picked)

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.compiled import compiled
+from screwmetric.compiled import columns, compiled
 from screwmetric.geometry.vectors import cross
 
 Array = NDArray[np.float64]
@@ -93,10 +93,11 @@ def _neighbourhood_counts(
     """
     dims = np.ceil(span / voxel).astype(np.int64)
     shape = (int(dims[0]) + 2, int(dims[1]) + 2, int(dims[2]) + 2)
+    x, y, z = columns(points)
     counts, outside, flat = _count_kernel(
-        np.ascontiguousarray(points[:, 0]),
-        np.ascontiguousarray(points[:, 1]),
-        np.ascontiguousarray(points[:, 2]),
+        x,
+        y,
+        z,
         np.asarray(lower, dtype=np.float64),
         1.0 / voxel,
         dims,

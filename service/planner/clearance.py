@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.compiled import compiled
+from screwmetric.compiled import columns, compiled
 
 Array = NDArray[np.float64]
 
@@ -68,10 +68,11 @@ class SurfaceEnvelope:
         # Only the points near the faces can reach past a finger (whose contact is near +-hy); the
         # rest would only lower a bin's maximum below what the contact already reaches.
         floor = max(0.0, float(half_extents[1]) - ENVELOPE_DEPTH)
+        x, y, z = columns(local)
         self.plus, self.minus = _side_maxima(  # largest +y and largest -y per bin
-            np.ascontiguousarray(local[:, 0]),
-            np.ascontiguousarray(local[:, 1]),
-            np.ascontiguousarray(local[:, 2]),
+            x,
+            y,
+            z,
             self.lower,
             self.shape[0],
             self.shape[1],

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.compiled import compiled
+from screwmetric.compiled import columns, compiled
 
 Array = NDArray[np.float64]
 
@@ -68,10 +68,11 @@ class OccupancyGrid:
         self.counts = np.maximum(np.ceil(span / voxel).astype(np.int64), 1)
         self.size = span / self.counts
         # integral[i, j, k] = points in voxels [0, i) x [0, j) x [0, k) (int32: a cloud has < 2^31 points)
+        x, y, z = columns(points)
         self.integral = _integral_volume(
-            np.ascontiguousarray(points[:, 0]),
-            np.ascontiguousarray(points[:, 1]),
-            np.ascontiguousarray(points[:, 2]),
+            x,
+            y,
+            z,
             self.lower,
             self.size,
             self.counts,

@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.compiled import compiled
+from screwmetric.compiled import columns, compiled
 from screwmetric.geometry.grid import cell_centres
 
 Array = NDArray[np.float64]
@@ -207,12 +207,14 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     lookup = np.full((xs.shape[0] - 1) * n_z, -1, dtype=np.int64)
     lookup[cells[:, 0] * n_z + cells[:, 1]] = np.arange(m)
     band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
+    x, y, z = columns(local)
+    ci, cj = columns(point_cells)
     surfaces, seen = _side_surfaces(
-        np.ascontiguousarray(local[:, 0]),
-        np.ascontiguousarray(local[:, 1]),
-        np.ascontiguousarray(local[:, 2]),
-        np.ascontiguousarray(point_cells[:, 0]),
-        np.ascontiguousarray(point_cells[:, 1]),
+        x,
+        y,
+        z,
+        ci,
+        cj,
         lookup,
         n_z,
         float(half_extents[0]) - band,

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.compiled import compiled
+from screwmetric.compiled import columns, compiled
 from screwmetric.errors import InvalidInputError, ObjectTooWideError, RequestTimeoutError
 from screwmetric.geometry.cloud import check_spans_volume, validate_points
 from screwmetric.geometry.conditioning import CloudReport, condition_cloud
@@ -180,9 +180,10 @@ def _project(grid: FaceGrid, to_object: Array, points: Array) -> tuple[Array, ND
     """The cloud projected on a pair's faces: ``(local, point_cells, occupied)`` (see :class:`FacePlan`)."""
     local = transform_points(to_object, points)
     xs, zs = grid.xs, grid.zs
+    x, z = columns(local, 0, 2)
     cells, occupied = _cells_of(
-        np.ascontiguousarray(local[:, 0]),
-        np.ascontiguousarray(local[:, 2]),
+        x,
+        z,
         float(xs[0]),
         float(xs[1] - xs[0]),
         xs.shape[0] - 1,
