@@ -32,6 +32,18 @@ MU_SIGMAS = 4.0
 FIXED_PARAMETERS = ("mu_env", "e_r", "f_max", "mass", "gravity", "com")
 
 
+def _same_value(value: Any, trained: float | tuple[float, ...], atol: float = 1e-9) -> bool:
+    """Whether a parameter (a number or a short sequence) equals the trained one to ``atol``.
+
+    Plain Python on a handful of floats: every plan checks six parameters, and ``np.allclose``
+    costs tens of microseconds a call.
+    """
+    sequence = isinstance(value, (tuple, list)) or (isinstance(value, np.ndarray) and value.ndim > 0)
+    given = tuple(float(v) for v in value) if sequence else (float(value),)
+    expected = trained if isinstance(trained, tuple) else (trained,)
+    return len(given) == len(expected) and all(abs(a - b) <= atol for a, b in zip(given, expected, strict=True))
+
+
 @dataclass(frozen=True)
 class TrainingEnvelope:
     """What a network's training data covered.
@@ -151,12 +163,10 @@ class TrainingEnvelope:
                 f"{self.mu_range[0]:.2f}-{self.mu_range[1]:.2f}"
             )
         for name, trained in self.fixed_params:
-            value = np.asarray(params[name], dtype=float)
-            if value.shape != np.shape(trained) or not np.allclose(value, trained, rtol=0.0, atol=1e-9):
+            if not _same_value(params[name], trained):
                 shown = list(trained) if isinstance(trained, tuple) else trained
-                out.append(
-                    f"{name} = {value.tolist()} differs from the training data's {shown} (the network saw only that)"
-                )
+                value = np.asarray(params[name], dtype=float).tolist()
+                out.append(f"{name} = {value} differs from the training data's {shown} (the network saw only that)")
         return out
 
     def axis_violation(self, axis_distance: float) -> str | None:

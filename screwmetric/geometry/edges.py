@@ -35,6 +35,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import ndtr
 
+from screwmetric.compiled import compiled
+
 Array = NDArray[np.float64]
 
 #: Histogram bin width of the fit, metres.
@@ -155,48 +157,106 @@ def _design_by_bin() -> Array:
     return np.ascontiguousarray(np.moveaxis(design, 2, 0).reshape(design.shape[2], -1))
 
 
-def _solve_subsets(solvers: Array, rhs: Array, yy: Array) -> tuple[Array, NDArray[np.bool_], Array, Array]:
-    """Every subset's least-squares fit on its own columns: residuals, validity and ``(A, B)``.
+#: Per subset of :data:`_SUBSETS`: its first and second column (-1 where it has only one).
+_SUBSET_COLUMNS = np.array([(*subset, -1)[:2] for subset in _SUBSETS], dtype=np.int64)
+
+
+@compiled
+def _solve_subsets(
+    solvers: Array, rhs: Array, yy: Array, variance: Array, penalty: Array, columns: NDArray[np.int64]
+) -> tuple[Array, Array, Array]:  # pragma: no cover - compiled
+    """Every subset's least-squares fit on its own columns, scored; the spike's and plateau's coefficients.
 
     Subsets hold one or two columns, so each solve ``solvers @ rhs`` is a 2 x 2 or 1 x 1 product
-    written out, and the residual of a least-squares fit is ``y^T y - coef . rhs``.
+    written out, and the residual of a least-squares fit is ``y^T y - coef . rhs``. The score is
+    the residual over the window's Poisson variance plus the subset's ``penalty`` (BIC-like), and
+    ``inf`` where a coefficient would be negative.
 
     Args:
         solvers: Shape (subsets, H, S, 4, 4) (:func:`_model`).
         rhs: ``design^T y``, shape (W, H, S, 4).
         yy: ``y^T y`` per window, shape (W,).
+        variance: Each window's mean count (at least 1), shape (W,).
+        penalty: Each subset's model penalty, shape (subsets,).
+        columns: :data:`_SUBSET_COLUMNS`.
 
     Returns:
-        ``(sse, feasible, spike, plateau)``, each shape (W, subsets, H, S): the residual sum of
-        squares, whether every coefficient is non-negative, and the spike's and plateau's
-        coefficients (0 where the subset lacks them).
+        ``(score, spike, plateau)``, each shape (W, subsets, H, S); the coefficients are 0 where
+        the subset lacks them.
     """
-    shape = (rhs.shape[0], len(_SUBSETS), *rhs.shape[1:3])
-    sse, feasible = np.empty(shape), np.empty(shape, dtype=bool)
-    spike, plateau = np.zeros(shape), np.zeros(shape)
-    for k, subset in enumerate(_SUBSETS):
-        coefs = []
-        if len(subset) == 2:
-            i, j = subset
-            ri, rj = rhs[..., i], rhs[..., j]
-            coefs.append((i, solvers[k, :, :, i, i] * ri + solvers[k, :, :, i, j] * rj, ri))
-            coefs.append((j, solvers[k, :, :, j, i] * ri + solvers[k, :, :, j, j] * rj, rj))
-        else:
-            (i,) = subset
-            coefs.append((i, solvers[k, :, :, i, i] * rhs[..., i], rhs[..., i]))
-        explained = coefs[0][1] * coefs[0][2]
-        ok = coefs[0][1] >= 0.0
-        for _, coef, r in coefs[1:]:
-            explained += coef * r
-            ok &= coef >= 0.0
-        sse[:, k] = yy[:, None, None] - explained
-        feasible[:, k] = ok
-        for column, coef, _ in coefs:
-            if column == 0:
-                spike[:, k] = coef
-            elif column == 1:
-                plateau[:, k] = coef
-    return sse, feasible, spike, plateau
+    n_w, n_h, n_s = rhs.shape[0], rhs.shape[1], rhs.shape[2]
+    n_k = columns.shape[0]
+    score = np.empty((n_w, n_k, n_h, n_s))
+    spike = np.zeros((n_w, n_k, n_h, n_s))
+    plateau = np.zeros((n_w, n_k, n_h, n_s))
+    for w in range(n_w):
+        for k in range(n_k):
+            i, j = columns[k, 0], columns[k, 1]
+            for h in range(n_h):
+                for q in range(n_s):
+                    ri = rhs[w, h, q, i]
+                    if j >= 0:
+                        rj = rhs[w, h, q, j]
+                        ci = solvers[k, h, q, i, i] * ri + solvers[k, h, q, i, j] * rj
+                        cj = solvers[k, h, q, j, i] * ri + solvers[k, h, q, j, j] * rj
+                        explained = ci * ri
+                        explained += cj * rj
+                        ok = ci >= 0.0 and cj >= 0.0
+                    else:
+                        cj = 0.0
+                        ci = solvers[k, h, q, i, i] * ri
+                        explained = ci * ri
+                        ok = ci >= 0.0
+                    score[w, k, h, q] = (yy[w] - explained) / variance[w] + penalty[k] if ok else np.inf
+                    for column, coef in ((i, ci), (j, cj)):
+                        if column == 0:
+                            spike[w, k, h, q] = coef
+                        elif column == 1:
+                            plateau[w, k, h, q] = coef
+    return score, spike, plateau
+
+
+@compiled
+def _window_histograms(
+    values: Array, upper_start: float, lower_start: float, bin_width: float, n_bins: int
+) -> tuple[Array, Array, int, int]:  # pragma: no cover - compiled
+    """Both fit windows' histograms along one axis, in one pass over the projections.
+
+    The upper window holds ``values >= upper_start``, binned by ``bin_width`` from
+    ``upper_start``; the lower one is the upper window of ``-values`` from ``lower_start``.
+    Values past the last of ``n_bins`` bins are left out of a histogram but counted in its size.
+
+    Returns:
+        ``(upper, lower, upper_size, lower_size)``: counts as floats, shape (n_bins,) each, and
+        how many values each window holds.
+    """
+    upper, lower = np.zeros(n_bins), np.zeros(n_bins)
+    n_upper, n_lower = 0, 0
+    for v in values:
+        if v >= upper_start:
+            n_upper += 1
+            b = int((v - upper_start) / bin_width)
+            if b < n_bins:
+                upper[b] += 1.0
+        if -v >= lower_start:
+            n_lower += 1
+            b = int((-v - lower_start) / bin_width)
+            if b < n_bins:
+                lower[b] += 1.0
+    return upper, lower, n_upper, n_lower
+
+
+@compiled
+def _density_profile(values: Array, bin_width: float) -> tuple[float, NDArray[np.int64]]:  # pragma: no cover - compiled
+    """``(lo, counts)``: the lowest value and the counts of ``values`` in bins of ``bin_width`` from it."""
+    lo, hi = values[0], values[0]
+    for v in values:
+        lo = min(lo, v)
+        hi = max(hi, v)
+    counts = np.zeros(int((hi - lo) / bin_width) + 1, dtype=np.int64)
+    for v in values:
+        counts[int((v - lo) / bin_width)] += 1
+    return lo, counts
 
 
 class _Search(NamedTuple):
@@ -218,28 +278,35 @@ class _Search(NamedTuple):
     sizes: list[int]
 
 
-def _search(windows: list[Array], tops: list[float]) -> _Search:
-    """Score every candidate face of each window, all windows in one batch.
+def _search(columns: list[Array], extremes: list[tuple[float, float]]) -> _Search:
+    """Score every candidate face of each axis, all faces in one batch.
 
-    Window ``w`` holds projections >= ``tops[w] - WINDOW_IN``; those past ``tops[w] + WINDOW_OUT``
-    are left out. The histograms are stacked, so the whole grid search is a few array operations
-    however many faces there are.
+    Per axis (its projections ``columns[k]``, its robust extremes ``(bottom, top)``) the windows
+    are the upper face's, values >= ``top - WINDOW_IN``, and the lower face's, fitted as the upper
+    face of ``-values`` (its top ``-bottom``): windows ``2 k`` and ``2 k + 1``. Values past a
+    window's top plus :data:`WINDOW_OUT` are left out. The histograms are stacked, so the whole
+    grid search is a few array operations however many faces there are.
     """
     _, design, solvers = _model()
     n_bins = design.shape[2]
-    hist = np.zeros((len(windows), n_bins))
-    for w, (window, top) in enumerate(zip(windows, tops, strict=True)):
-        bins = ((window - (top - WINDOW_IN)) / BIN).astype(np.int64)
-        hist[w] = np.bincount(bins[bins < n_bins], minlength=n_bins)
+    hist = np.zeros((2 * len(columns), n_bins))
+    sizes, tops = [], []
+    for k, (values, (bottom, top)) in enumerate(zip(columns, extremes, strict=True)):
+        hist[2 * k], hist[2 * k + 1], n_upper, n_lower = _window_histograms(
+            values, top - WINDOW_IN, -bottom - WINDOW_IN, BIN, n_bins
+        )
+        sizes += [int(n_upper), int(n_lower)]
+        tops += [top, -bottom]
     n_h, n_s, _, n_c = design.shape
-    rhs = (hist @ _design_by_bin()).reshape(len(windows), n_h, n_s, n_c)  # (W, H, S, columns)
-    sse, feasible, spike, plateau = _solve_subsets(solvers, rhs, np.sum(hist * hist, axis=1))
+    rhs = (hist @ _design_by_bin()).reshape(hist.shape[0], n_h, n_s, n_c)  # (W, H, S, columns)
     # Model choice (BIC-like, Poisson variance ~ the mean count): a spike must earn its parameters,
     # or shot noise on a plateau's edge passes for a face.
-    variance = np.maximum(hist.mean(axis=1), 1.0)[:, None, None, None]
-    score = sse / variance + MODEL_PENALTY * np.log(n_bins) * _SIZES[None, :, None, None]
-    score[~feasible] = np.inf
-    return _Search(score, spike, plateau, list(tops), [int(window.shape[0]) for window in windows])
+    variance = np.maximum(hist.mean(axis=1), 1.0)
+    penalty = MODEL_PENALTY * np.log(n_bins) * _SIZES
+    score, spike, plateau = _solve_subsets(
+        solvers, rhs, np.sum(hist * hist, axis=1), variance, penalty, _SUBSET_COLUMNS
+    )
+    return _Search(score, spike, plateau, tops, sizes)
 
 
 def _best(search: _Search, w: int, sigma_range: tuple[float, float] | None = None) -> FaceFit:
@@ -262,13 +329,13 @@ def _best(search: _Search, w: int, sigma_range: tuple[float, float] | None = Non
     return FaceFit(float(top - WINDOW_IN + h[i]), float(SIGMAS[j]), float(a), float(b))
 
 
-def _windows(proj: Array) -> tuple[list[Array], list[float]]:
-    """The fit windows of both faces along an axis: ``([upper, -lower], [top, -bottom])``.
+def _extremes(proj: Array) -> tuple[float, float]:
+    """``(bottom, top)``: the robust extremes of the projections on an axis, which place the fit windows.
 
-    Each extreme is the :data:`EXTREME_QUANTILE` quantile, or the end of the body's density
-    profile (the outermost :data:`ANCHOR_BIN` bin holding :data:`ANCHOR_FRACTION` of the points of
-    the bin the lower-quartile point falls in) where that is further in. The lower face is fitted as the upper face of
-    ``-proj``.
+    Each extreme is the :data:`EXTREME_QUANTILE` quantile, or the end of the
+    body's density profile (the outermost :data:`ANCHOR_BIN` bin holding :data:`ANCHOR_FRACTION`
+    of the points of the bin the lower-quartile point falls in) where that is further in. The
+    lower face is fitted as the upper face of ``-proj``.
     """
     sample = proj[:: max(1, proj.shape[0] // QUANTILE_SAMPLE)]
     n = sample.shape[0]
@@ -278,8 +345,7 @@ def _windows(proj: Array) -> tuple[list[Array], list[float]]:
     bottom, top = float(part[k_lo]), float(part[k_hi])
     # A tail of strays can hold more than the quantile's share (a thin object's fan of flying
     # pixels): the window is then placed where the body's density ends, not where the tail does.
-    lo = float(proj.min())
-    counts = np.bincount(((proj - lo) / ANCHOR_BIN).astype(np.int64))
+    lo, counts = _density_profile(proj, ANCHOR_BIN)
     ordered = np.sort(counts)
     # the body's level: the count of the bin the lower-quartile point falls in (many sparse tail
     # bins would pull a plain median of the bins down to the tail's level; a seen face's dense
@@ -289,7 +355,7 @@ def _windows(proj: Array) -> tuple[list[Array], list[float]]:
     if dense.size:
         top = min(top, lo + (dense[-1] + 1) * ANCHOR_BIN)
         bottom = max(bottom, lo + dense[0] * ANCHOR_BIN)
-    return [proj[proj >= top - WINDOW_IN], -proj[proj <= bottom + WINDOW_IN]], [top, -bottom]
+    return bottom, top
 
 
 def _scaled(fit: FaceFit, scale: float, sign: float = 1.0) -> FaceFit:
@@ -319,7 +385,8 @@ def fit_face_pair(
     Returns:
         ``(lower, upper)``.
     """
-    search = _search(*_windows(proj / scale))
+    scaled = proj / scale
+    search = _search([scaled], [_extremes(scaled)])
     band = None if sigma_range is None else (sigma_range[0] / scale, sigma_range[1] / scale)
     upper, lower = _best(search, 0, band), _best(search, 1, band)
     return _scaled(lower, scale, -1.0), _scaled(upper, scale)
@@ -357,14 +424,9 @@ def fit_faces(proj: Array, scale: float = 1.0) -> tuple[list[tuple[FaceFit, Face
         Per axis ``(lower, upper)``, and the cloud's noise in metres (``None`` when no face was
         fitted).
     """
-    windows: list[Array] = []
-    tops: list[float] = []
-    for k in range(proj.shape[1]):
-        w, t = _windows(np.ascontiguousarray(proj[:, k]) / scale)
-        windows += w
-        tops += t
-    search = _search(windows, tops)
-    free = [_best(search, w) for w in range(len(windows))]  # per axis: upper, then lower (as an upper of -proj)
+    scaled = [np.ascontiguousarray(proj[:, k]) / scale for k in range(proj.shape[1])]
+    search = _search(scaled, [_extremes(values) for values in scaled])
+    free = [_best(search, w) for w in range(2 * len(scaled))]  # per axis: upper, then lower (as an upper of -proj)
     finite = [f for f in free if np.isfinite(f.sigma)]
     noise = None
     if finite:

@@ -1,4 +1,9 @@
-"""FastAPI dependencies: settings, planner state, evaluation queue, the bearer token. Tests override them."""
+"""FastAPI dependencies: settings, planner state, evaluation queue, the bearer token. Tests override them.
+
+They are ``async def`` because none of them blocks: FastAPI runs a plain ``def`` dependency in
+the thread pool, a thread hop each (four a plan, most of a millisecond under load), and calls an
+``async def`` one inline on the event loop.
+"""
 
 from __future__ import annotations
 
@@ -11,31 +16,31 @@ from service.state import ServiceState
 from service.worker.queue import EvaluationQueue
 
 
-def get_settings(request: Request) -> ServiceSettings:
+async def get_settings(request: Request) -> ServiceSettings:
     """The app's settings."""
     settings: ServiceSettings = request.app.state.settings
     return settings
 
 
-def get_state(request: Request) -> ServiceState:
+async def get_state(request: Request) -> ServiceState:
     """The planner state, once the network is loaded (503 ``not_ready`` before)."""
     state: ServiceState = request.app.state.service
     return state.require_ready()
 
 
-def get_metrics(request: Request) -> ServiceMetrics:
+async def get_metrics(request: Request) -> ServiceMetrics:
     """The app's metrics registry."""
     metrics: ServiceMetrics = request.app.state.metrics
     return metrics
 
 
-def get_evaluations(request: Request) -> EvaluationQueue:
+async def get_evaluations(request: Request) -> EvaluationQueue:
     """The app's evaluation queue."""
     queue: EvaluationQueue = request.app.state.evaluations
     return queue
 
 
-def require_token(request: Request) -> None:
+async def require_token(request: Request) -> None:
     """Check ``Authorization: Bearer <token>`` when a token is set (:func:`~service.auth.check_bearer`)."""
     check_bearer(
         request.app.state.settings, request.headers.get("authorization"), how="send 'Authorization: Bearer <token>'"

@@ -11,7 +11,7 @@ cell scores of step 5.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -349,7 +349,7 @@ def scorer_for(setup: PlanSetup, scorer: PairScorer, params: MetricParams) -> tu
     envelope = getattr(scorer, "envelope", None)
     if envelope is None:
         return scorer, None
-    reasons: list[str] = envelope.parameter_violations(asdict(params))
+    reasons: list[str] = envelope.parameter_violations(vars(params))
     for fp in setup.faces:
         reasons += envelope_violations(envelope, fp.faces.frame.extents, fp.screw, fp.env_points)
     if not reasons:

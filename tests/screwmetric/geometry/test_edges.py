@@ -82,3 +82,55 @@ def test_fit_scale_is_one_for_dense_clouds_and_grows_with_spacing():
     assert fit_scale(0.001) == 1.0
     assert fit_scale(0.005) == pytest.approx(2.0)
     assert FACE_IN > 0
+
+
+def test_window_histograms_match_numpys_bincount_of_each_window():
+    from screwmetric.geometry.edges import BIN, _window_histograms
+
+    rng = np.random.default_rng(5)
+    values = rng.normal(0.0, 0.03, 5000)
+    top, bottom, n_bins = 0.05, -0.04, 40
+    upper, lower, n_upper, n_lower = _window_histograms(values, top - 0.014, -bottom - 0.014, BIN, n_bins)
+    windows = ((values, top - 0.014, upper, n_upper), (-values, -bottom - 0.014, lower, n_lower))
+    for window, start, hist, size in windows:
+        inside = window[window >= start]
+        bins = ((inside - start) / BIN).astype(np.int64)
+        assert size == inside.shape[0]
+        np.testing.assert_array_equal(hist, np.bincount(bins[bins < n_bins], minlength=n_bins))
+
+
+def test_density_profile_is_numpys_bincount_from_the_lowest_value():
+    from screwmetric.geometry.edges import ANCHOR_BIN, _density_profile
+
+    values = np.random.default_rng(6).uniform(-0.1, 0.07, 3000)
+    lo, counts = _density_profile(values, ANCHOR_BIN)
+    assert lo == values.min()
+    np.testing.assert_array_equal(counts, np.bincount(((values - values.min()) / ANCHOR_BIN).astype(np.int64)))
+
+
+def test_each_subsets_fit_is_the_least_squares_solution_on_its_columns():
+    """The written-out 2 x 2 solves against numpy's lstsq on the design's columns, candidate by candidate."""
+    from screwmetric.geometry.edges import _SUBSET_COLUMNS, _SUBSETS, _design_by_bin, _model, _solve_subsets
+
+    _, design, solvers = _model()
+    n_h, n_s, n_bins, n_c = design.shape
+    # a body's counts, and counts rising outwards (no face ends there: some fits go negative)
+    hist = np.stack([np.random.default_rng(7).poisson(30.0, n_bins), np.linspace(0.0, 60.0, n_bins)]).astype(float)
+    rhs = (hist @ _design_by_bin()).reshape(2, n_h, n_s, n_c)
+    variance, penalty = np.array([2.0, 3.0]), np.arange(len(_SUBSETS), dtype=float)
+    score, spike, plateau = _solve_subsets(
+        solvers, rhs, np.sum(hist * hist, axis=1), variance, penalty, _SUBSET_COLUMNS
+    )
+    rng = np.random.default_rng(8)
+    picks = [(w, k, int(rng.integers(n_h)), int(rng.integers(n_s))) for w in (0, 1) for k in range(len(_SUBSETS))]
+    assert np.isinf([score[p] for p in picks]).any() and np.isfinite([score[p] for p in picks]).any()
+    for w, k, h, s in picks:
+        columns = list(_SUBSETS[k])
+        a = design[h, s][:, columns]
+        coef, *_ = np.linalg.lstsq(a, hist[w], rcond=None)
+        sse = float(np.sum((hist[w] - a @ coef) ** 2))
+        expected = sse / variance[w] + penalty[k] if np.all(coef >= 0.0) else np.inf
+        np.testing.assert_allclose(score[w, k, h, s], expected, rtol=1e-6, atol=1e-6)
+        by_column = dict(zip(columns, coef, strict=True))
+        np.testing.assert_allclose(spike[w, k, h, s], by_column.get(0, 0.0), rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(plateau[w, k, h, s], by_column.get(1, 0.0), rtol=1e-6, atol=1e-9)
