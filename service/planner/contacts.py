@@ -88,15 +88,39 @@ class FaceCloud(NamedTuple):
 
 
 @compiled
+def _layer_surface(v: Array, g: int, band: float) -> float:  # pragma: no cover - compiled
+    """The surface of one group from its points' ``v = -outward`` (sorted here, in place).
+
+    ``v`` is ordered by the key ``g * 4 + v`` (outermost first; ``v`` lies in (-1, 0] m, so the
+    key orders like ``(group, v)``); the anchor is the :data:`OUTER_FRACTION` point, the layer the
+    points whose key is at most the anchor's plus ``band``, and the surface the median of the
+    layer, as an outward distance. ``v`` holds at least one point.
+    """
+    n = v.shape[0]
+    if n <= 64:  # insertion sort, in place: faster than a general sort on a cell's few points
+        for i in range(1, n):
+            x, j = v[i], i - 1
+            while j >= 0 and v[j] > x:
+                v[j + 1] = v[j]
+                j -= 1
+            v[j + 1] = x
+    else:
+        v.sort()  # in place; g * 4 + v is then in order too (adding a constant keeps the order)
+    limit = g * 4.0 + v[int(np.floor(OUTER_FRACTION * (n - 1)))] + band
+    layer = 0
+    while layer < n and g * 4.0 + v[layer] <= limit:
+        layer += 1
+    layer = max(layer, 1)
+    return -0.5 * (v[(layer - 1) // 2] + v[layer // 2])
+
+
+@compiled
 def _outer_surface(
     outward: Array, group: NDArray[np.int64], pick: NDArray[np.bool_], n_groups: int, band: float
 ) -> tuple[Array, NDArray[np.bool_]]:  # pragma: no cover - compiled
-    """Per group, the median outward distance of its outer layer (module docstring).
+    """Per group, the median outward distance of its outer layer (module docstring, :func:`_layer_surface`).
 
-    The picked points are bucketed by group; each bucket is ordered by ``group * 4 + v`` with
-    ``v = -outward`` (outermost first; ``v`` lies in (-1, 0] m, so the key orders like
-    ``(group, v)``), its anchor is the :data:`OUTER_FRACTION` point, its layer the points whose key
-    is at most the anchor's plus ``band``, and its surface the median of the layer.
+    The picked points are bucketed by group, each bucket's surface measured on its own.
 
     Args:
         outward: Outward distance of each point from the mid-plane, shape (K,), metres.
@@ -123,25 +147,9 @@ def _outer_surface(
     measured = np.zeros(n_groups, np.bool_)
     for g in range(n_groups):
         a, n = starts[g], starts[g + 1] - starts[g]
-        if n < MIN_POINTS:
-            continue
-        v = values[a : a + n]
-        if n <= 64:  # insertion sort, in place: faster than a general sort on a cell's few points
-            for i in range(1, n):
-                x, j = v[i], i - 1
-                while j >= 0 and v[j] > x:
-                    v[j + 1] = v[j]
-                    j -= 1
-                v[j + 1] = x
-        else:
-            v.sort()  # in place; g * 4 + v is then in order too (adding a constant keeps the order)
-        limit = g * 4.0 + v[int(np.floor(OUTER_FRACTION * (n - 1)))] + band
-        layer = 0
-        while layer < n and g * 4.0 + v[layer] <= limit:
-            layer += 1
-        layer = max(layer, 1)
-        surface[g] = -0.5 * (v[(layer - 1) // 2] + v[layer // 2])
-        measured[g] = True
+        if n >= MIN_POINTS:
+            surface[g] = _layer_surface(values[a : a + n], g, band)
+            measured[g] = True
     return surface, measured
 
 
@@ -162,23 +170,40 @@ def _side_surfaces(
 
     A point counts for the query ``lookup[ci * n_z + cj]`` (``-1``: none) when it lies within
     ``x_in`` and ``z_in`` of the mid-plane's centre (away from the other faces), on its side of
-    the jaw plane, at ``|y|`` out (:func:`_outer_surface`).
+    the jaw plane, at ``|y|`` out. Each (query, side) is a bucket, filled in two passes over the
+    points, and measured as :func:`_outer_surface` measures a group (the query's index is the
+    group).
     """
     m = int(lookup.max()) + 1
-    query = np.empty(x.shape[0], np.int64)
-    outward = np.abs(y)
-    below = np.zeros(x.shape[0], np.bool_)
-    above = np.zeros(x.shape[0], np.bool_)
+    bucket = np.empty(x.shape[0], np.int64)
+    counts = np.zeros(2 * m + 1, np.int64)
     for k in range(x.shape[0]):
         q = lookup[ci[k] * n_z + cj[k]]
-        query[k] = q
+        b = -1
         if q >= 0 and abs(x[k]) < x_in and abs(z[k]) < z_in:
-            below[k] = y[k] < 0.0
-            above[k] = y[k] > 0.0
+            if y[k] < 0.0:
+                b = 2 * q
+            elif y[k] > 0.0:
+                b = 2 * q + 1
+        bucket[k] = b
+        if b >= 0:
+            counts[b + 1] += 1
+    starts = np.cumsum(counts)
+    fill = starts[:-1].copy()
+    values = np.empty(starts[-1])
+    for k in range(x.shape[0]):
+        b = bucket[k]
+        if b >= 0:
+            values[fill[b]] = -abs(y[k])
+            fill[b] += 1
     surfaces = np.full((m, 2), np.nan)
     seen = np.zeros((m, 2), np.bool_)
-    surfaces[:, 0], seen[:, 0] = _outer_surface(outward, query, below, m, band)
-    surfaces[:, 1], seen[:, 1] = _outer_surface(outward, query, above, m, band)
+    for q in range(m):
+        for side in range(2):
+            a, n = starts[2 * q + side], starts[2 * q + side + 1] - starts[2 * q + side]
+            if n >= MIN_POINTS:
+                surfaces[q, side] = _layer_surface(values[a : a + n], q, band)
+                seen[q, side] = True
     return surfaces, seen
 
 

@@ -203,14 +203,13 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
         ok[rows] = (depth <= gripper.finger_depth) & above & free & fits
     # Rank: priority (the exact re-rank's, else the cell score), cell score, then approach from
     # above, then nearness to the best cell.
-    priority = cand.priority
-    order = sorted(
-        ((i, a) for i in range(n_c) for a in range(n_a) if ok[i, a]),
-        key=lambda ia: (-priority[ia[0]], -score[ia[0]], faces[ia[1]] != "+z", near[ia[0]]),
-    )
+    # (a stable sort of the feasible pairs in (centre, approach) order: ties keep that order)
+    rows_ok, approaches_ok = np.nonzero(ok)
+    from_side = np.array([face != "+z" for face in faces])[approaches_ok]
+    order = np.lexsort((near[rows_ok], from_side, -score[rows_ok], -cand.priority[rows_ok]))
     poses: list[GraspPose] = []
     to_requests = [fp.faces.frame.transform() for fp in face_plans]  # T_request,O per face pair
-    for i, a in order[: opts.max_poses]:
+    for i, a in zip(rows_ok[order[: opts.max_poses]].tolist(), approaches_ok[order[: opts.max_poses]].tolist()):
         k, face, c = int(k_of[i]), faces[a], centre[i]
         to_request = to_requests[k]
         matrix = to_request @ make_transform(TCP_ROTATIONS[face], c)
