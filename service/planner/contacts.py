@@ -111,7 +111,7 @@ def _layer_surface(v: Array, g: int, band: float) -> float:  # pragma: no cover 
     while layer < n and g * 4.0 + v[layer] <= limit:
         layer += 1
     layer = max(layer, 1)
-    return -0.5 * (v[(layer - 1) // 2] + v[layer // 2])
+    return float(-0.5 * (v[(layer - 1) // 2] + v[layer // 2]))
 
 
 @compiled

@@ -209,7 +209,8 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
     order = np.lexsort((near[rows_ok], from_side, -score[rows_ok], -cand.priority[rows_ok]))
     poses: list[GraspPose] = []
     to_requests = [fp.faces.frame.transform() for fp in face_plans]  # T_request,O per face pair
-    for i, a in zip(rows_ok[order[: opts.max_poses]].tolist(), approaches_ok[order[: opts.max_poses]].tolist()):
+    picked = order[: opts.max_poses]
+    for i, a in zip(rows_ok[picked].tolist(), approaches_ok[picked].tolist(), strict=True):
         k, face, c = int(k_of[i]), faces[a], centre[i]
         to_request = to_requests[k]
         matrix = to_request @ make_transform(TCP_ROTATIONS[face], c)
