@@ -8,6 +8,7 @@ does not match. The planner loads :data:`DEFAULT_MODEL` unless told otherwise.
 from __future__ import annotations
 
 import json
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,23 @@ from models.train import CARD_FILE, WEIGHTS_FILE, file_sha256
 from screwmetric.errors import ScrewGraspError
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+
+#: Per thread, the torch thread count last applied on it (:func:`_follow_process_threads`).
+_THREAD_STATE = threading.local()
+
+
+def _follow_process_threads() -> None:
+    """Apply the process's torch thread count (``torch.get_num_threads()``) on the calling thread.
+
+    ``torch.set_num_threads`` is process-wide for torch's own pool, but it reaches MKL (the matrix
+    products) and OpenMP only on the thread that calls it. A service's request threads never
+    called it: their products ran MKL on every core, whose OpenMP threads spin after each call,
+    and a plan cost about twice its own CPU time (issue #13). Each thread applies it once.
+    """
+    threads = torch.get_num_threads()
+    if getattr(_THREAD_STATE, "threads", None) != threads:
+        torch.set_num_threads(threads)
+        _THREAD_STATE.threads = threads
 
 
 class ModelError(ScrewGraspError):
@@ -54,7 +72,11 @@ class LoadedModel:
     module: torch.nn.Module
 
     def score(self, features: NDArray[np.float32]) -> NDArray[np.float32]:
-        """Scores in [0, 1] for (N, 12) float32 features ``[c_1, c_2, l, m]`` in {O}, shape (N,)."""
+        """Scores in [0, 1] for (N, 12) float32 features ``[c_1, c_2, l, m]`` in {O}, shape (N,).
+
+        Runs on the process's torch thread count whichever thread calls it (:func:`_follow_process_threads`).
+        """
+        _follow_process_threads()
         with torch.inference_mode():
             out: NDArray[np.float32] = self.module(torch.from_numpy(np.ascontiguousarray(features, np.float32))).numpy()
         return out

@@ -233,3 +233,37 @@ def test_a_plan_past_its_deadline_stops_at_the_end_of_a_stage(scene, scorer):
         scene.points, scene.screw, PlanOptions(env_contacts=scene.env), scorer=scorer, deadline=time.monotonic() + 60
     )
     assert result.poses
+
+
+def test_a_plan_on_a_request_thread_keeps_to_one_core():
+    """The service plans on pool threads that never called torch.set_num_threads; one thread set
+    for the process must hold there too (models.registry._follow_process_threads). Without it the
+    network's products ran MKL/OpenMP on both cores, whose threads spun between calls: the process
+    burned 1.65 CPU seconds per second of planning on this 2-core machine."""
+    import threading
+
+    import torch
+
+    from screwmetric.geometry.synthetic import sensor_scene
+    from service.planner.pipeline import network_scorer
+
+    scene = sensor_scene(extents=(0.16, 0.06, 0.21), n=20000, noise=0.001, outliers=0.02)
+    scorer, options = network_scorer(), PlanOptions(env_contacts=scene.truth.env)
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    ratio: list[float] = []
+
+    def planning() -> None:
+        plan(scene.points, scene.truth.screw, options, scorer=scorer)
+        cpu, wall = time.process_time(), time.perf_counter()
+        for _ in range(30):
+            plan(scene.points, scene.truth.screw, options, scorer=scorer)
+        ratio.append((time.process_time() - cpu) / (time.perf_counter() - wall))
+
+    try:
+        worker = threading.Thread(target=planning)
+        worker.start()
+        worker.join()
+    finally:
+        torch.set_num_threads(previous)
+    assert ratio[0] < 1.25  # CPU seconds per wall second: one core (1.0), not two
