@@ -110,7 +110,7 @@ def test_density_profile_is_numpys_bincount_from_the_lowest_value():
 
 def test_each_subsets_fit_is_the_least_squares_solution_on_its_columns():
     """The written-out 2 x 2 solves against numpy's lstsq on the design's columns, candidate by candidate."""
-    from screwmetric.geometry.edges import _SUBSET_COLUMNS, _SUBSETS, _design_by_bin, _model, _solve_subsets
+    from screwmetric.geometry.edge_profiles import _SUBSET_COLUMNS, _SUBSETS, _design_by_bin, _model, _solve_subsets
 
     _, design, solvers = _model()
     n_h, n_s, n_bins, n_c = design.shape
