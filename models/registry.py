@@ -37,7 +37,7 @@ def _follow_process_threads() -> None:
     ``torch.set_num_threads`` is process-wide for torch's own pool, but it reaches MKL (the matrix
     products) and OpenMP only on the thread that calls it. A service's request threads never
     called it: their products ran MKL on every core, whose OpenMP threads spin after each call,
-    and a plan cost about twice its own CPU time (issue #13). Each thread applies it once.
+    and a plan on such a thread cost 1.6 times its own CPU time (issue #13). Each thread applies it once.
     """
     threads = torch.get_num_threads()
     if getattr(_THREAD_STATE, "threads", None) != threads:
