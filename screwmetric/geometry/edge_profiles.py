@@ -35,8 +35,8 @@ SIGMAS = np.array([0.0002, 0.0004, 0.0007, 0.001, 0.0014, 0.002, 0.0028, 0.004])
 
 #: Column subsets of (spike, plateau, wall, disc) tried for the non-negative least squares: a flat
 #: face and what ends there, a round body's wall and cap, and the mixtures of one of each.
-_SUBSETS = ((0, 1), (2, 3), (0,), (1,), (2,), (3,))
-_SIZES = np.array([len(subset) for subset in _SUBSETS], dtype=np.float64)
+SUBSETS = ((0, 1), (2, 3), (0,), (1,), (2,), (3,))
+SUBSET_SIZES = np.array([len(subset) for subset in SUBSETS], dtype=np.float64)
 
 
 def _phi(u: Array) -> Array:
@@ -71,12 +71,12 @@ def _curved_profiles(edges: Array, h: Array, s: Array) -> tuple[Array, Array]:
 
 
 @lru_cache(maxsize=1)
-def _model() -> tuple[Array, Array, Array]:
+def fit_design() -> tuple[Array, Array, Array]:
     """The fit's design, the same for every face (bins and candidates are relative to the window).
 
     Returns:
         ``(h, design, solvers)``: candidate offsets ``h`` from the window's inner edge, shape (H,);
-        the design, shape (H, S, bins, 4); and per column subset of :data:`_SUBSETS` the inverse of
+        the design, shape (H, S, bins, 4); and per column subset of :data:`SUBSETS` the inverse of
         its Gram matrix padded with zeros to 4 x 4, shape (subsets, H, S, 4, 4), so that
         ``solvers @ (design^T y)`` is every subset's least-squares solution at once.
     """
@@ -92,8 +92,8 @@ def _model() -> tuple[Array, Array, Array]:
     wall, disc = _curved_profiles(edges, h, s)
     design = np.stack([spike, plateau, wall, disc], axis=-1)
     gram = np.einsum("hsbi,hsbj->hsij", design, design)
-    solvers = np.zeros((len(_SUBSETS), *gram.shape))
-    for k, subset in enumerate(_SUBSETS):
+    solvers = np.zeros((len(SUBSETS), *gram.shape))
+    for k, subset in enumerate(SUBSETS):
         idx = np.array(subset, dtype=np.int64)
         sub = gram[:, :, idx[:, None], idx[None, :]] + 1e-12 * np.eye(idx.shape[0])
         solvers[k][:, :, idx[:, None], idx[None, :]] = np.linalg.inv(sub)
@@ -101,18 +101,18 @@ def _model() -> tuple[Array, Array, Array]:
 
 
 @lru_cache(maxsize=1)
-def _design_by_bin() -> Array:
+def design_by_bin() -> Array:
     """The design as one (bins, H * S * columns) matrix: every face's products in one matmul."""
-    design = _model()[1]
+    design = fit_design()[1]
     return np.ascontiguousarray(np.moveaxis(design, 2, 0).reshape(design.shape[2], -1))
 
 
-#: Per subset of :data:`_SUBSETS`: its first and second column (-1 where it has only one).
-_SUBSET_COLUMNS = np.array([(*subset, -1)[:2] for subset in _SUBSETS], dtype=np.int64)
+#: Per subset of :data:`SUBSETS`: its first and second column (-1 where it has only one).
+SUBSET_COLUMNS = np.array([(*subset, -1)[:2] for subset in SUBSETS], dtype=np.int64)
 
 
 @compiled
-def _solve_subsets(
+def solve_subsets(
     solvers: Array, rhs: Array, yy: Array, variance: Array, penalty: Array, columns: NDArray[np.int64]
 ) -> tuple[Array, Array, Array]:  # pragma: no cover - compiled
     """Every subset's least-squares fit on its own columns, scored; the spike's and plateau's coefficients.
@@ -123,12 +123,12 @@ def _solve_subsets(
     ``inf`` where a coefficient would be negative.
 
     Args:
-        solvers: Shape (subsets, H, S, 4, 4) (:func:`_model`).
+        solvers: Shape (subsets, H, S, 4, 4) (:func:`fit_design`).
         rhs: ``design^T y``, shape (W, H, S, 4).
         yy: ``y^T y`` per window, shape (W,).
         variance: Each window's mean count (at least 1), shape (W,).
         penalty: Each subset's model penalty, shape (subsets,).
-        columns: :data:`_SUBSET_COLUMNS`.
+        columns: :data:`SUBSET_COLUMNS`.
 
     Returns:
         ``(score, spike, plateau)``, each shape (W, subsets, H, S); the coefficients are 0 where

@@ -35,16 +35,16 @@ from numpy.typing import NDArray
 
 from screwmetric.compiled import compiled
 from screwmetric.geometry.edge_profiles import (
-    _SIZES,
-    _SUBSET_COLUMNS,
     BIN,
     FACE_IN,
     SIGMAS,
+    SUBSET_COLUMNS,
+    SUBSET_SIZES,
     WINDOW_IN,
     WINDOW_OUT,
-    _design_by_bin,
-    _model,
-    _solve_subsets,
+    design_by_bin,
+    fit_design,
+    solve_subsets,
 )
 
 Array = NDArray[np.float64]
@@ -154,7 +154,7 @@ def _search(columns: list[Array], extremes: list[tuple[float, float]]) -> _Searc
     window's top plus :data:`WINDOW_OUT` are left out. The histograms are stacked, so the whole
     grid search is a few array operations however many faces there are.
     """
-    _, design, solvers = _model()
+    _, design, solvers = fit_design()
     n_bins = design.shape[2]
     hist = np.zeros((2 * len(columns), n_bins))
     sizes, tops = [], []
@@ -165,14 +165,12 @@ def _search(columns: list[Array], extremes: list[tuple[float, float]]) -> _Searc
         sizes += [int(n_upper), int(n_lower)]
         tops += [top, -bottom]
     n_h, n_s, _, n_c = design.shape
-    rhs = (hist @ _design_by_bin()).reshape(hist.shape[0], n_h, n_s, n_c)  # (W, H, S, columns)
+    rhs = (hist @ design_by_bin()).reshape(hist.shape[0], n_h, n_s, n_c)  # (W, H, S, columns)
     # Model choice (BIC-like, Poisson variance ~ the mean count): a spike must earn its parameters,
     # or shot noise on a plateau's edge passes for a face.
     variance = np.maximum(hist.mean(axis=1), 1.0)
-    penalty = MODEL_PENALTY * np.log(n_bins) * _SIZES
-    score, spike, plateau = _solve_subsets(
-        solvers, rhs, np.sum(hist * hist, axis=1), variance, penalty, _SUBSET_COLUMNS
-    )
+    penalty = MODEL_PENALTY * np.log(n_bins) * SUBSET_SIZES
+    score, spike, plateau = solve_subsets(solvers, rhs, np.sum(hist * hist, axis=1), variance, penalty, SUBSET_COLUMNS)
     return _Search(score, spike, plateau, tops, sizes)
 
 
@@ -191,7 +189,7 @@ def _best(search: _Search, w: int, sigma_range: tuple[float, float] | None = Non
     top = search.tops[w]
     if search.sizes[w] < MIN_WINDOW_POINTS or not np.isfinite(score[k, i, j]):
         return FaceFit(top, float("nan"), 0.0, 0.0)
-    h = _model()[0]
+    h = fit_design()[0]
     a, b = search.spike[w, k, i, j], search.plateau[w, k, i, j]
     return FaceFit(float(top - WINDOW_IN + h[i]), float(SIGMAS[j]), float(a), float(b))
 

@@ -110,22 +110,20 @@ def test_density_profile_is_numpys_bincount_from_the_lowest_value():
 
 def test_each_subsets_fit_is_the_least_squares_solution_on_its_columns():
     """The written-out 2 x 2 solves against numpy's lstsq on the design's columns, candidate by candidate."""
-    from screwmetric.geometry.edge_profiles import _SUBSET_COLUMNS, _SUBSETS, _design_by_bin, _model, _solve_subsets
+    from screwmetric.geometry.edge_profiles import SUBSET_COLUMNS, SUBSETS, design_by_bin, fit_design, solve_subsets
 
-    _, design, solvers = _model()
+    _, design, solvers = fit_design()
     n_h, n_s, n_bins, n_c = design.shape
     # a body's counts, and counts rising outwards (no face ends there: some fits go negative)
     hist = np.stack([np.random.default_rng(7).poisson(30.0, n_bins), np.linspace(0.0, 60.0, n_bins)]).astype(float)
-    rhs = (hist @ _design_by_bin()).reshape(2, n_h, n_s, n_c)
-    variance, penalty = np.array([2.0, 3.0]), np.arange(len(_SUBSETS), dtype=float)
-    score, spike, plateau = _solve_subsets(
-        solvers, rhs, np.sum(hist * hist, axis=1), variance, penalty, _SUBSET_COLUMNS
-    )
+    rhs = (hist @ design_by_bin()).reshape(2, n_h, n_s, n_c)
+    variance, penalty = np.array([2.0, 3.0]), np.arange(len(SUBSETS), dtype=float)
+    score, spike, plateau = solve_subsets(solvers, rhs, np.sum(hist * hist, axis=1), variance, penalty, SUBSET_COLUMNS)
     rng = np.random.default_rng(8)
-    picks = [(w, k, int(rng.integers(n_h)), int(rng.integers(n_s))) for w in (0, 1) for k in range(len(_SUBSETS))]
+    picks = [(w, k, int(rng.integers(n_h)), int(rng.integers(n_s))) for w in (0, 1) for k in range(len(SUBSETS))]
     assert np.isinf([score[p] for p in picks]).any() and np.isfinite([score[p] for p in picks]).any()
     for w, k, h, s in picks:
-        columns = list(_SUBSETS[k])
+        columns = list(SUBSETS[k])
         a = design[h, s][:, columns]
         coef, *_ = np.linalg.lstsq(a, hist[w], rcond=None)
         sse = float(np.sum((hist[w] - a @ coef) ** 2))
