@@ -36,20 +36,16 @@ from numpy.typing import NDArray
 from screwmetric.compiled import compiled
 from screwmetric.geometry.edge_profiles import (
     BIN,
-    FACE_IN,
     SIGMAS,
     SUBSET_COLUMNS,
     SUBSET_SIZES,
     WINDOW_IN,
-    WINDOW_OUT,
     design_by_bin,
     fit_design,
     solve_subsets,
 )
 
 Array = NDArray[np.float64]
-
-__all__ = ["BIN", "FACE_IN", "SIGMAS", "WINDOW_IN", "WINDOW_OUT", "FaceFit", "fit_face_pair", "fit_faces", "fit_scale"]
 
 #: Quantile of the projections taken as the robust extreme (1 % of points may lie beyond: strays
 #: the filter left, or a seen face's noise tail).
@@ -151,7 +147,7 @@ def _search(columns: list[Array], extremes: list[tuple[float, float]]) -> _Searc
     Per axis (its projections ``columns[k]``, its robust extremes ``(bottom, top)``) the windows
     are the upper face's, values >= ``top - WINDOW_IN``, and the lower face's, fitted as the upper
     face of ``-values`` (its top ``-bottom``): windows ``2 k`` and ``2 k + 1``. Values past a
-    window's top plus :data:`WINDOW_OUT` are left out. The histograms are stacked, so the whole
+    window's top plus ``WINDOW_OUT`` are left out. The histograms are stacked, so the whole
     grid search is a few array operations however many faces there are.
     """
     _, design, solvers = fit_design()
@@ -234,7 +230,7 @@ def fit_face_pair(
 
     The robust extremes are the :data:`EXTREME_QUANTILE` and ``1 - EXTREME_QUANTILE`` quantiles
     (of at most :data:`QUANTILE_SAMPLE` points taken at a fixed stride: they only place the window);
-    each face is fitted in the window from :data:`WINDOW_IN` inside to :data:`WINDOW_OUT` outside
+    each face is fitted in the window from :data:`WINDOW_IN` inside to ``WINDOW_OUT`` outside
     its extreme (module docstring). A window with fewer than :data:`MIN_WINDOW_POINTS` points
     returns the extreme itself, with ``sigma`` NaN.
 

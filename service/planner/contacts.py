@@ -115,45 +115,6 @@ def _layer_surface(v: Array, g: int, band: float) -> float:  # pragma: no cover 
 
 
 @compiled
-def _outer_surface(
-    outward: Array, group: NDArray[np.int64], pick: NDArray[np.bool_], n_groups: int, band: float
-) -> tuple[Array, NDArray[np.bool_]]:  # pragma: no cover - compiled
-    """Per group, the median outward distance of its outer layer (module docstring, :func:`_layer_surface`).
-
-    The picked points are bucketed by group, each bucket's surface measured on its own.
-
-    Args:
-        outward: Outward distance of each point from the mid-plane, shape (K,), metres.
-        group: Each point's group (query cell), shape (K,), in ``[0, n_groups)`` where picked.
-        pick: The points that count, shape (K,).
-        n_groups: Number of groups.
-        band: Layer thickness, metres.
-
-    Returns:
-        ``(surface, measured)``, each shape (n_groups,); ``surface`` is NaN where not measured.
-    """
-    counts = np.zeros(n_groups + 1, np.int64)
-    for k in range(outward.shape[0]):
-        if pick[k]:
-            counts[group[k] + 1] += 1
-    starts = np.cumsum(counts)
-    fill = starts[:-1].copy()
-    values = np.empty(starts[-1])
-    for k in range(outward.shape[0]):
-        if pick[k]:
-            values[fill[group[k]]] = -outward[k]
-            fill[group[k]] += 1
-    surface = np.full(n_groups, np.nan)
-    measured = np.zeros(n_groups, np.bool_)
-    for g in range(n_groups):
-        a, n = starts[g], starts[g + 1] - starts[g]
-        if n >= MIN_POINTS:
-            surface[g] = _layer_surface(values[a : a + n], g, band)
-            measured[g] = True
-    return surface, measured
-
-
-@compiled
 def _side_surfaces(
     x: Array,
     y: Array,
@@ -171,8 +132,7 @@ def _side_surfaces(
     A point counts for the query ``lookup[ci * n_z + cj]`` (``-1``: none) when it lies within
     ``x_in`` and ``z_in`` of the mid-plane's centre (away from the other faces), on its side of
     the jaw plane, at ``|y|`` out. Each (query, side) is a bucket, filled in two passes over the
-    points, and measured as :func:`_outer_surface` measures a group (the query's index is the
-    group).
+    points, and measured by :func:`_layer_surface` (the query's index is the group).
     """
     m = int(lookup.max()) + 1
     bucket = np.empty(x.shape[0], np.int64)

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from screwmetric.geometry.edges import FACE_IN, fit_face_pair, fit_faces, fit_scale
+from screwmetric.geometry.edge_profiles import FACE_IN
+from screwmetric.geometry.edges import fit_face_pair, fit_faces, fit_scale
 
 
 def seen_face(rng, h, sigma, n_face=4000, n_plateau=16000, length=0.16):
@@ -85,7 +86,8 @@ def test_fit_scale_is_one_for_dense_clouds_and_grows_with_spacing():
 
 
 def test_window_histograms_match_numpys_bincount_of_each_window():
-    from screwmetric.geometry.edges import BIN, _window_histograms
+    from screwmetric.geometry.edge_profiles import BIN
+    from screwmetric.geometry.edges import _window_histograms
 
     rng = np.random.default_rng(5)
     values = rng.normal(0.0, 0.03, 5000)

@@ -128,20 +128,28 @@ def test_a_cans_flank_seen_edge_on_still_leans():
 
 
 def test_the_outer_surface_is_the_median_of_each_cells_outer_layer():
-    from service.planner.contacts import OUTER_FRACTION, _outer_surface
+    from service.planner.contacts import MIN_POINTS, OUTER_FRACTION, _side_surfaces
 
     rng = np.random.default_rng(6)
-    outward = rng.uniform(0.0, 0.05, 500)
-    group = rng.integers(0, 30, 500)
-    pick = rng.random(500) < 0.8
-    band = 0.004
-    surface, measured = _outer_surface(outward, group, pick, 31, band)  # group 30 holds no point
-    for g in range(31):
-        values = np.sort(outward[pick & (group == g)])[::-1]  # outermost first
-        if values.size < 3:
-            assert not measured[g] and np.isnan(surface[g])
-            continue
-        anchor = values[int(np.floor(OUTER_FRACTION * (values.size - 1)))]
-        layer = values[values >= anchor - band - 1e-12]
-        assert measured[g]
-        assert surface[g] == pytest.approx(np.median(layer), abs=1e-12)
+    n, n_x, n_z, band = 300, 8, 4, 0.004  # a few points a bucket: some sides go unmeasured
+    x, z = rng.uniform(-0.05, 0.05, n), rng.uniform(-0.05, 0.05, n)
+    y = rng.uniform(-0.05, 0.05, n)
+    ci, cj = rng.integers(0, n_x, n), rng.integers(0, n_z, n)
+    lookup = np.full(n_x * n_z, -1, dtype=np.int64)
+    queried = rng.permutation(n_x * n_z)[:25]  # 7 cells not asked for
+    lookup[queried] = np.arange(queried.shape[0])
+    x_in, z_in = 0.045, 0.045  # points nearer the other faces do not count
+    surfaces, seen = _side_surfaces(x, y, z, ci, cj, lookup, n_z, x_in, z_in, band)
+    assert surfaces.shape == (queried.shape[0], 2) and seen.any() and not seen.all()
+    inside = (np.abs(x) < x_in) & (np.abs(z) < z_in)
+    for q, cell in enumerate(queried):
+        mine = inside & (ci * n_z + cj == cell)
+        for side, on_side in ((0, y < 0.0), (1, y > 0.0)):
+            values = np.sort(np.abs(y[mine & on_side]))[::-1]  # outermost first
+            if values.size < MIN_POINTS:
+                assert not seen[q, side] and np.isnan(surfaces[q, side])
+                continue
+            anchor = values[int(np.floor(OUTER_FRACTION * (values.size - 1)))]
+            layer = values[values >= anchor - band - 1e-12]
+            assert seen[q, side]
+            assert surfaces[q, side] == pytest.approx(np.median(layer), abs=1e-12)
