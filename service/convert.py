@@ -233,7 +233,8 @@ def plan_result_to_body(
     indices and scores) and ``point_scores`` (every received point's); left out, each is an empty
     list, as gRPC sends an empty repeated field.
     """
-    parts = [part for part in INCLUDE_PARTS if part in set(include)]
+    wanted = set(include)
+    parts = [part for part in INCLUDE_PARTS if part in wanted]
     box = result.bounding_box
     poses = _poses_to_body(result.poses)
     return {

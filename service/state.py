@@ -57,8 +57,9 @@ class ServiceState:
         with self._lock:
             loaded = load_model(model)
             loaded.score(np.zeros((512, 12), dtype=np.float32))  # first calls allocate; do them now
-            warm_up(NetworkScorer(loaded))
-            self.scorer = NetworkScorer(loaded)
+            scorer = NetworkScorer(loaded)
+            warm_up(scorer)
+            self.scorer = scorer
             self.card = {k: v for k, v in loaded.card.items() if k != "curve"}
             self.ready = True
         for callback in self.on_ready:
