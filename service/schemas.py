@@ -153,7 +153,7 @@ class PlanParams(WireModel):
     heuristic: Literal["cells", "random"] = "cells"
     certify: bool = False
     rerank: int = Field(
-        0,
+        32,
         ge=0,
         le=200,
         description="Solve the exact SOCP at the network's best rerank cells of the region and try their poses first, "

@@ -132,6 +132,8 @@ class StudyConfig:
         execute_random: Execute the random-screw trials as well (a lift and a 60 degree turn).
         max_poses: Poses asked of the service for our grasp.
         sensor: Depth sensor model of the captures, ``d415`` or ``ideal``.
+        rerank: The plans' exact re-rank (the service's ``rerank`` option); ``None`` leaves the
+            service's default.
     """
 
     objects: int = 40
@@ -145,6 +147,7 @@ class StudyConfig:
     execute_random: bool = False
     max_poses: int = 50
     sensor: str = "d415"
+    rerank: int | None = None
 
 
 def _feasible_outcome(reason: str, task: Task) -> Outcome:
@@ -204,6 +207,8 @@ class Study:
 
     def _plan(self, cloud: PartialCloud, task: Task, **options: Any) -> tuple[PlanResult, float]:
         start = time.perf_counter()
+        if self.config.rerank is not None:
+            options.setdefault("rerank", self.config.rerank)
         plan = self.client.plan(
             cloud.points,
             screw_axis=task.axis,

@@ -252,7 +252,8 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         service conditions the cloud; :attr:`PlanResult.cloud` reports what it kept and removed.
         ``gripper`` overrides fields of the default Franka Panda hand (``{"max_opening": 0.085}``).
         ``rerank``: how many of the network's best cells the service solves by the exact SOCP and
-        tries first (each pose of them carries :attr:`Pose.eta`).
+        tries first (each pose of them carries :attr:`Pose.eta`); ``None`` leaves the service's
+        default (32), ``0`` keeps the network's order alone.
         ``include`` names the heavy parts of the answer to add (it is lean by default): ``grid``
         (every cell), ``region_points`` (:attr:`PlanResult.region_indices` and
         :attr:`PlanResult.region_scores`), ``point_scores`` (:attr:`PlanResult.point_scores`).

@@ -55,6 +55,9 @@ def sim_run(
     sensor: Annotated[str, typer.Option("--sensor", help=SENSOR_HELP)] = "d415",
     baseline: Annotated[bool, typer.Option("--baseline/--no-baseline", help="Run the centre baseline.")] = True,
     execute_random: Annotated[bool, typer.Option("--execute-random", help="Execute random screws.")] = False,
+    rerank: Annotated[
+        int | None, typer.Option("--rerank", min=0, help="The plans' exact re-rank (default: the service's).")
+    ] = None,
     evaluate: Annotated[bool, typer.Option("--evaluate/--no-evaluate", help="FGE worker and report.")] = True,
     scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler for the FGE run.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summaries as JSON.")] = False,
@@ -74,6 +77,7 @@ def sim_run(
             baseline=baseline,
             sensor=_sensor_name(sensor),
             execute_random=execute_random,
+            rerank=rerank,
         )
         run = run_study(
             config,

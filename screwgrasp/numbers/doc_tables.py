@@ -59,12 +59,20 @@ def _versus(value: float, lo: float, hi: float) -> str:
 
 
 def _task_table(doc: Mapping[str, Any]) -> str:
-    """docs/harness.md's task-success table: ours and the baseline per task and seed, both seeds."""
-    by_seed = [run.raw["summary"]["by_task"] for run in runs_of(doc, "tasks")]
+    """docs/harness.md's task-success table: ours and the baseline per task and seed, both seeds.
+
+    The ``tasks`` measurement's first two runs are the defaults (seeds 0 and 1); the next two,
+    when present, plan the same trials with ``--rerank 0`` (ours only).
+    """
+    runs = runs_of(doc, "tasks")
+    by_seed = [run.raw["summary"]["by_task"] for run in runs[:2]]
+    unranked = [run.raw["summary"]["by_task"] for run in runs[2:4]]
     asks = {"pivot": "≥ 90 %", "pour": "≥ 95 %", "screw": "≥ 80 %"}
     turn = {"pivot": "30°", "pour": "90°", "screw": "90°"}
     head = ["task", "ours, seed 0", "baseline, seed 0", "ours, seed 1", "baseline, seed 1"]
-    head += ["both seeds, ours vs baseline", "issue #10 asks", "paper (real Panda)"]
+    head += ["both seeds, ours vs baseline"]
+    head += ["ours with `rerank=0`, both seeds"] if unranked else []
+    head += ["issue #10 asks", "paper (real Panda)"]
     rows = []
     for task, paper in PAPER_ROBOT.items():
         cells = [f"{task} ({turn.get(task, '')})"]
@@ -72,10 +80,14 @@ def _task_table(doc: Mapping[str, Any]) -> str:
             n = t[task]["executed"]
             cells += [f"**{t[task]['ours_success']}/{n}**", f"{t[task]['baseline_success']}/{n}"]
         ours, base, n = (sum(t[task][k] for t in by_seed) for k in ("ours_success", "baseline_success", "executed"))
-        rows.append([*cells, f"**{ours}/{n}** vs {base}/{n}", asks.get(task, ""), paper])
+        cells.append(f"**{ours}/{n}** vs {base}/{n}")
+        if unranked:
+            plain, m = (sum(t[task][k] for t in unranked) for k in ("ours_success", "executed"))
+            cells.append(f"{plain}/{m}")
+        rows.append([*cells, asks.get(task, ""), paper])
     errors = sum(t[task]["plan_errors"] for t in by_seed for task in t)
     trials = sum(t[task]["trials"] for t in by_seed for task in t)
-    lines = _table(head, ["---"] + ["---:"] * 7, rows)
+    lines = _table(head, ["---"] + ["---:"] * (len(head) - 1), rows)
     return "\n".join([*lines, "", f"Plan errors: {errors} of {trials} trials (`make numbers`, docs/numbers.json)."])
 
 
@@ -83,7 +95,7 @@ def _study_table(doc: Mapping[str, Any]) -> str:
     """docs/harness.md's FGE table of the 400-trial protocol: the network and both baselines, one run."""
     overall = _raw(doc, "study-400")["report"]["overall"]
     names = {
-        "network": "**screwgrasp (network `v2`)**",
+        "network": "**screwgrasp (network `v2`, the default exact re-rank)**",
         "random": "random ranking (mean of 1,000 draws per trial)",
         "centre": "pose nearest the box centre",
     }

@@ -201,14 +201,15 @@ def _served(run: CommandRun, seed: int) -> str:
 
 
 def _tasks(runs: Sequence[CommandRun]) -> str:
-    by_seed = [run.raw["summary"]["by_task"] for run in runs]
+    """Both seeds at the defaults, ours against the baseline (the ``rerank=0`` runs are docs/harness.md's)."""
+    by_seed = [run.raw["summary"]["by_task"] for run in runs[:2]]
     parts = []
     for task in PAPER_ROBOT:
         ours = " and ".join(f"{t[task]['ours_success']}/{t[task]['executed']}" for t in by_seed)
         base = " and ".join(f"{t[task]['baseline_success']}/{t[task]['executed']}" for t in by_seed)
         parts.append(f"{task} {ours} vs {base}")
     errors = sum(t[task]["plan_errors"] for t in by_seed for task in t)
-    wall = span((run.wall_s for run in runs), 0)
+    wall = span((run.wall_s for run in runs[:2]), 0)
     paper = ", ".join(PAPER_ROBOT.values())
     return f"{'; '.join(parts)}; {errors} plan errors; {wall} s a seed (paper's robot: {paper})"
 
@@ -234,6 +235,10 @@ def _tests(runs: Sequence[CommandRun]) -> str:
 
 def _metric(runs: Sequence[CommandRun]) -> str:
     return f"eta = {runs[0].raw['eta']:.5f} N m"
+
+
+#: The executed tasks' trials of ``make numbers`` (20 per task and seed).
+TASK_TRIALS = "--objects 0 --screws 0 --tasks pivot,pour,screw --task-trials 20"
 
 
 def _study(out: str, *options: str) -> str:
@@ -327,14 +332,21 @@ REGISTRY: tuple[Measurement, ...] = (
     Measurement(
         "tasks",
         "task success with the D415 sensor, ours vs the nearest-the-centre baseline (20 each, seeds 0 and 1)",
-        tuple(
-            _study(f"tasks-{seed}", f"--objects 0 --screws 0 --tasks pivot,pour,screw --task-trials 20 --seed {seed}")
-            for seed in (0, 1)
+        (
+            *(_study(f"tasks-{seed}", f"{TASK_TRIALS} --seed {seed}") for seed in (0, 1)),
+            # the same trials planned without the exact re-rank (the baseline does not depend on it)
+            *(
+                _study(
+                    f"tasks-{seed}-rerank0",
+                    f"{TASK_TRIALS} --seed {seed} --rerank 0 --no-baseline --no-evaluate",
+                )
+                for seed in (0, 1)
+            ),
         ),
-        400,
+        600,
         _tasks,
         read=read_study,
-        fresh=("out/numbers/tasks-0", "out/numbers/tasks-1"),
+        fresh=tuple(f"out/numbers/tasks-{seed}{tail}" for tail in ("", "-rerank0") for seed in (0, 1)),
     ),
     *MEASUREMENTS,
     Measurement("client-check", "client install", ("make client-check",), 30, _client, read=read_client_check),

@@ -21,12 +21,11 @@ Array = NDArray[np.float64]
 Scorer = Literal["network", "socp"]
 Heuristic = Literal["cells", "random"]
 CloudFilter = Literal["robust", "none"]
-#: Cells the exact re-rank solves by default: none. With 32 (the smallest k measured meeting issue
-#: #12's FGE@1 bars on the 400-trial protocol, 98 % on seeds 0 and 1) the screw task's executed
-#: success fell from 19/20 and 18/20 to 15/20 and 15/20: its exact eta assumes parallel pads and
-#: favours a can's or a cup's flank, where the pads slip (docs/planner.md). Until the re-rank's
-#: SOCP takes the measured surface's normals, it is a request option.
-DEFAULT_RERANK = 0
+#: Cells the exact re-rank solves by default: 32, the smallest k of docs/planner.md's measured
+#: curve that meets issue #12's FGE@1 bars on the 400-trial protocol (98 % on seeds 0 and 1, every
+#: object on at least 80 % of its trials), for about 1.7 ms of a plan; the executed pivot, pour and
+#: screw tasks succeed as often as without it (docs/planner.md). 0 keeps the network's order alone.
+DEFAULT_RERANK = 32
 #: The most cells a plan may ask the re-rank to solve (a batch of 0.2 ms solves each).
 MAX_RERANK = 200
 Segment = Literal["none", "auto"]

@@ -58,6 +58,13 @@ def test_the_task_table_adds_up_the_seeds():
     assert "| pour (90°) | **19/20** | 18/20 | **20/20** | 14/20 | **39/40** vs 32/40 |" in table
     assert "| screw (90°) | **16/20** | 17/20 | **17/20** | 20/20 | **33/40** vs 37/40 |" in table
     assert "Plan errors: 3 of 120 trials" in table
+    # the rerank=0 runs (ours only) add a column: their seeds added by hand
+    unranked = [seed((17, 0, 0), (19, 0, 0), (18, 0, 0)), seed((19, 0, 0), (18, 0, 0), (15, 0, 0))]
+    doc["measurements"]["tasks"]["runs"] += unranked
+    table = DOC_REGIONS["docs/harness.md"]["tasks-table"](doc)
+    assert "| pivot (30°) | **20/20** | 9/20 | **18/20** | 11/20 | **38/40** vs 20/40 | 36/40 |" in table
+    assert "| screw (90°) | **16/20** | 17/20 | **17/20** | 20/20 | **33/40** vs 37/40 | 33/40 |" in table
+    assert "Plan errors: 3 of 120 trials" in table  # the defaults' trials only
 
 
 SOURCE = ": run by `make numbers` at commit `0000000000`, 2026-12-15, 2 cores; its raw output is in docs/numbers.json."
