@@ -20,7 +20,7 @@ from screwgrasp_client.http import build_plan_request
 from screwgrasp_client.types import PlanResult
 
 from screwmetric.geometry.synthetic import box_scene
-from service.convert import plan_params_to_domain, plan_result_to_body
+from service.convert import plan_params_to_domain, plan_result_to_body, single_screw
 from service.http.bodies import parse_plan
 from service.planner.pipeline import network_scorer, plan
 
@@ -56,7 +56,8 @@ def main() -> None:
     request = build_plan_request(scene.points, "binary", options)
     content, query = request["content"], request["params"]
     points, params = parse_plan(content, "application/octet-stream", query, 10**7)
-    screw, plan_options = plan_params_to_domain(params)
+    task, plan_options = plan_params_to_domain(params)
+    screw = single_screw(task)
     scorer = network_scorer()
     result = plan(points, screw, plan_options, scorer=scorer)
     body = plan_result_to_body(result, "base")

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.errors import InvalidPointsError, InvalidScrewError
+from screwmetric.errors import InvalidInputError, InvalidPointsError, InvalidScrewError
 from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.pivot import EnvContact
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
@@ -18,7 +18,15 @@ from screwmetric.geometry.se3 import pose_from_matrix, quaternions_from_rotation
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
-from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult
+from service.planner.types import (
+    GraspPose,
+    GridCells,
+    PlanOptions,
+    PlanResult,
+    ScrewSegment,
+    SequencePlan,
+    Task,
+)
 from service.schemas import (
     INCLUDE_PARTS,
     CloudIn,
@@ -28,6 +36,7 @@ from service.schemas import (
     PlanParams,
     PlanResponse,
     ScrewIn,
+    ScrewSegmentIn,
 )
 
 
@@ -89,9 +98,50 @@ def screw_to_domain(screw: ScrewIn) -> Screw:
     )
 
 
-def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
-    """The screw and planner options of a plan request (everything but the points)."""
-    screw = screw_to_domain(params.screw)
+def _env_contacts(contacts: Sequence[Any]) -> tuple[EnvContact, ...]:
+    return tuple(
+        EnvContact((e.point[0], e.point[1], e.point[2]), (e.normal[0], e.normal[1], e.normal[2])) for e in contacts
+    )
+
+
+def _segment_to_domain(segment: ScrewSegmentIn, index: int) -> ScrewSegment:
+    try:
+        screw = screw_to_domain(segment)
+    except InvalidScrewError as exc:
+        raise InvalidScrewError(f"screws[{index}]: {exc.message}", field="screws") from exc
+    return ScrewSegment(screw, float(segment.angle), _env_contacts(segment.env_contacts))
+
+
+def task_to_domain(params: PlanParams) -> Task:
+    """The request's task: its ``screw``, or its ``screws`` as segments (exactly one of them).
+
+    Raises:
+        InvalidScrewError: neither or both given, or a bad line.
+        InvalidInputError: ``screws`` empty.
+    """
+    if params.screws is not None and params.screw is not None:
+        raise InvalidScrewError("give the task as screw or as screws, not both", field="screws")
+    if params.screws is None:
+        return screw_to_domain(params.screw if params.screw is not None else ScrewIn())
+    if not params.screws:
+        raise InvalidInputError("screws must hold at least one segment", field="screws")
+    return tuple(_segment_to_domain(seg, i) for i, seg in enumerate(params.screws))
+
+
+def single_screw(task: Task) -> Screw:
+    """The task's one screw, for what plans one screw only (FGE trials).
+
+    Raises:
+        InvalidInputError: a sequence of screws (``field="screws"``).
+    """
+    if isinstance(task, Screw):
+        return task
+    raise InvalidInputError("this operation takes one task screw (screw), not a sequence (screws)", field="screws")
+
+
+def plan_params_to_domain(params: PlanParams) -> tuple[Task, PlanOptions]:
+    """The task and planner options of a plan request (everything but the points)."""
+    task = task_to_domain(params)
     options = PlanOptions(
         up=(params.up[0], params.up[1], params.up[2]),
         cloud_filter=params.cloud_filter,
@@ -108,12 +158,9 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
         heuristic=params.heuristic,
         certify=params.certify,
         rerank=params.rerank,
-        env_contacts=tuple(
-            EnvContact((e.point[0], e.point[1], e.point[2]), (e.normal[0], e.normal[1], e.normal[2]))
-            for e in params.env_contacts
-        ),
+        env_contacts=_env_contacts(params.env_contacts),
     )
-    return screw, options
+    return task, options
 
 
 #: Decimals of the geometry a plan response carries: 1 micrometre for lengths, 1e-6 for unit vectors,
@@ -270,6 +317,35 @@ def plan_result_to_body(
         "scorer_reason": result.scorer_reason,
         "model": result.model,
         "timing_ms": {stage: round(ms, 3) for stage, ms in result.timing_ms.items()},
+        "sequence": None if result.sequence is None else _sequence_to_body(result.sequence),
+    }
+
+
+def _sequence_to_body(sequence: SequencePlan) -> dict[str, Any]:
+    return {
+        "segments": [
+            {
+                "index": seg.index,
+                "object_pose": _frame(seg.object_pose),
+                "scorer": seg.scorer,
+                "scorer_reason": seg.scorer_reason,
+                "region_cells": seg.region_cells,
+            }
+            for seg in sequence.segments
+        ],
+        "grasps": [
+            {
+                "first": g.first,
+                "last": g.last,
+                "object_pose": _frame(g.object_pose),
+                "set_down_pose": None if g.set_down_pose is None else _frame(g.set_down_pose),
+                "region_cells": g.region_cells,
+                "poses": _poses_to_body(g.poses),
+            }
+            for g in sequence.grasps
+        ],
+        "single_grasp": sequence.single_grasp,
+        "regrasps": sequence.regrasps,
     }
 
 

@@ -104,6 +104,16 @@ class ScrewIn(WireModel):
     m: Vec3 | None = Field(None, description="Moment p x l, metres (with l).")
 
 
+class ScrewSegmentIn(ScrewIn):
+    """One segment of a sequence: a screw, the turn about it, and its environment contacts."""
+
+    angle: float = Field(description="Turn about the screw, radians (right-hand rule about its direction).")
+    env_contacts: list[EnvContactIn] = Field(
+        default_factory=list,
+        description="Environment contacts during this segment, request frame, where they are at its start.",
+    )
+
+
 class GripperIn(WireModel):
     """A parallel-jaw gripper; every field defaults to the Franka Panda hand."""
 
@@ -130,7 +140,12 @@ class PlanParams(WireModel):
     """Plan parameters (everything of a plan request but the points)."""
 
     frame_id: str = Field("base", description="Name of the request frame; poses are returned in it.")
-    screw: ScrewIn
+    screw: ScrewIn | None = Field(None, description="The task screw (one segment); give it or screws.")
+    screws: list[ScrewSegmentIn] | None = Field(
+        None,
+        description="A task as a sequence of screw motions, each screw in the request frame as it is at the start "
+        "(it moves with the object through the earlier segments); give it or screw.",
+    )
     up: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 1.0], description="Up in the request frame.")
     cloud_filter: Literal["robust", "none"] = Field(
         "robust",
@@ -291,6 +306,38 @@ class CloudReportOut(WireModel):
     support_plane: SupportPlaneOut | None = Field(description="The support plane removed, if any.")
 
 
+class SegmentOut(WireModel):
+    """How one segment of a sequence scored the grid."""
+
+    index: int
+    object_pose: PoseFrameOut = Field(description="T_request,O at the segment's start (moved by the earlier ones).")
+    scorer: str
+    scorer_reason: str | None = None
+    region_cells: int = Field(description="Occupied cells in the segment's region.")
+
+
+class SequenceGraspOut(WireModel):
+    """One grasp of a sequence's plan: it serves segments first..last (inclusive)."""
+
+    first: int
+    last: int
+    object_pose: PoseFrameOut = Field(description="T_request,O where the grasp is taken.")
+    set_down_pose: PoseFrameOut | None = Field(
+        None, description="T_request,O where the object is set down for the next grasp (null for the last)."
+    )
+    region_cells: int = Field(description="Occupied cells in every region of its segments.")
+    poses: list[PoseOut] = Field(description="Ranked poses, request frame, at object_pose.")
+
+
+class SequenceOut(WireModel):
+    """The plan of a sequence of screws: each segment, and the fewest grasps that serve them in order."""
+
+    segments: list[SegmentOut]
+    grasps: list[SequenceGraspOut]
+    single_grasp: bool = Field(description="One grasp serves every segment.")
+    regrasps: int = Field(description="Grasps after the first (len(grasps) - 1).")
+
+
 class PlanResponse(WireModel):
     """``POST /v1/plan`` response and ``screwgrasp plan --json`` output (DESIGN.md section 8)."""
 
@@ -317,6 +364,9 @@ class PlanResponse(WireModel):
     )
     model: str
     timing_ms: dict[str, float]
+    sequence: SequenceOut | None = Field(
+        None, description="With screws: the sequence's plan (region and poses above are its first grasp's)."
+    )
 
 
 class CloudIn(WireModel):

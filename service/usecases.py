@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from screwmetric.errors import PayloadTooLargeError
 from screwmetric.socp import solve_fast, solve_reference
 from service.convert import metric_request_to_domain, metric_result_to_wire, plan_params_to_domain, plan_result_to_body
-from service.planner.pipeline import plan
+from service.planner.pipeline import plan_task
 from service.schemas import MetricRequest, PlanParams
 from service.settings import ServiceSettings
 from service.state import ServiceState
@@ -55,9 +55,9 @@ def plan_body(
             f"{points.shape[0]} points is over the limit of {settings.max_points}; downsample the cloud",
             field="points",
         )
-    screw, options = plan_params_to_domain(params)
+    task, options = plan_params_to_domain(params)
     scorer = ready.scorer if options.scorer == "network" else None
-    result = plan(points, screw, options, scorer=scorer, deadline=deadline)
+    result = plan_task(points, task, options, scorer=scorer, deadline=deadline)
     return plan_result_to_body(result, params.frame_id, params.bbox_method, params.include), result.timing_ms
 
 

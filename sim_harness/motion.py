@@ -1,14 +1,9 @@
 """Pose interpolation and screw motions as lists of 4x4 transforms (numpy and scipy).
 
-A screw motion about the line through ``point`` along the unit ``axis`` with ``pitch`` (metres of
-translation along the axis per radian of rotation) moves a frame by
-
-    ``T(theta) = exp([S] theta) = [[R(theta), (I - R(theta)) q + pitch * theta * axis], [0, 1]]``
-
-where ``R(theta)`` is the rotation by ``theta`` about ``axis`` (of rotation vector ``theta * axis``,
-by ``scipy.spatial.transform.Rotation``) and ``q`` any point on the line. Applied on the left of a
-pose ``T0`` (both in the base frame), the moved pose is ``T(theta) @ T0``: the frame turns about
-the fixed world line, not about its own origin.
+A screw motion ``T(theta) = exp([S] theta)`` is
+:func:`screwmetric.geometry.screw.screw_transform`. Applied on the left of a pose ``T0`` (both in
+the base frame), the moved pose is ``T(theta) @ T0``: the frame turns about the fixed world line,
+not about its own origin.
 """
 
 from __future__ import annotations
@@ -18,47 +13,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.screw import screw_transform
 from screwmetric.geometry.se3 import validate_transform
 
 Matrix = NDArray[np.float64]
-
-
-def _unit_axis(axis: ArrayLike) -> NDArray[np.float64]:
-    a = np.asarray(axis, dtype=np.float64)
-    norm = float(np.linalg.norm(a)) if a.shape == (3,) else 0.0
-    if a.shape != (3,) or not np.all(np.isfinite(a)) or norm < 1e-9:
-        raise InvalidInputError(f"axis must be a non-zero 3-vector, got {a.tolist()}", field="axis")
-    return a / norm
-
-
-def rodrigues(axis: ArrayLike, angle: float) -> Matrix:
-    """Rotation by ``angle`` (radians, right-handed) about ``axis`` (shape (3,), normalised here).
-
-    Returns:
-        ``I + sin(angle) [a] + (1 - cos(angle)) [a]^2`` (Rodrigues' formula), shape (3, 3), as
-        the rotation of the rotation vector ``angle * a``.
-    """
-    return np.asarray(Rotation.from_rotvec(angle * _unit_axis(axis)).as_matrix(), dtype=np.float64)
-
-
-def screw_transform(axis: ArrayLike, point: ArrayLike, angle: float, pitch: float = 0.0) -> Matrix:
-    """The rigid motion ``exp([S] angle)`` of a screw in the base frame, shape (4, 4).
-
-    Args:
-        axis: Direction of the screw line, shape (3,) (normalised here).
-        point: Any point on the line, shape (3,), metres, base frame.
-        angle: Rotation about the line, radians (right-handed about ``axis``).
-        pitch: Translation along ``axis`` per radian, metres/radian (0 for a pure rotation).
-    """
-    a = _unit_axis(axis)
-    q = np.asarray(point, dtype=np.float64)
-    if q.shape != (3,) or not np.all(np.isfinite(q)):
-        raise InvalidInputError(f"point must be 3 finite numbers, got {q.tolist()}", field="point")
-    r = rodrigues(a, angle)
-    t = np.eye(4)
-    t[:3, :3] = r
-    t[:3, 3] = (np.eye(3) - r) @ q + pitch * angle * a
-    return t
 
 
 def screw_motion_poses(

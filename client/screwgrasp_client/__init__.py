@@ -11,7 +11,17 @@ from screwgrasp_client.errors import (
     TransportError,
 )
 from screwgrasp_client.http import AsyncGraspClient, GraspClient
-from screwgrasp_client.types import CloudReport, Evaluation, MetricResult, PlanResult, Pose, SupportPlane
+from screwgrasp_client.types import (
+    CloudReport,
+    Evaluation,
+    MetricResult,
+    PlanResult,
+    Pose,
+    SegmentPlan,
+    SequenceGrasp,
+    SequencePlan,
+    SupportPlane,
+)
 
 __all__ = [
     "AsyncGraspClient",
@@ -27,6 +37,9 @@ __all__ = [
     "PlanResult",
     "Pose",
     "RequestTimeoutError",
+    "SegmentPlan",
+    "SequenceGrasp",
+    "SequencePlan",
     "ServerError",
     "ServiceUnavailableError",
     "SupportPlane",

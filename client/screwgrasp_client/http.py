@@ -50,9 +50,12 @@ def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
 
     ``options`` are :meth:`GraspClient.plan`'s keyword arguments: ``screw_axis`` / ``screw_point``
     (or ``screw_l`` / ``screw_m``) become ``screw``, ``env_contacts`` pairs ``(point, normal)``
-    become objects, and options left ``None`` are left out (the service's defaults apply).
+    become objects, ``screws`` (a sequence: mappings of ``axis`` + ``point`` or ``l`` + ``m``,
+    ``angle`` and optional ``env_contacts`` pairs) becomes the segments, and options left
+    ``None`` are left out (the service's defaults apply).
     """
     options = dict(options)
+    segments = options.pop("screws", None)
     screw: dict[str, list[float]] = {}
     for key in ("axis", "point", "l", "m"):
         value = options.pop(f"screw_{key}", None)
@@ -69,15 +72,33 @@ def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
         options["gripper"] = dict(options["gripper"])
     if options.get("include") is not None:
         options["include"] = [str(part) for part in options["include"]]
-    return {"screw": screw, "env_contacts": env, **{k: v for k, v in options.items() if v is not None}}
+    task: dict[str, Any] = {"screw": screw} if screw or segments is None else {}
+    if segments is not None:
+        task["screws"] = [_segment(seg, i) for i, seg in enumerate(segments)]
+    return {**task, "env_contacts": env, **{k: v for k, v in options.items() if v is not None}}
+
+
+def _segment(segment: Mapping[str, Any], index: int) -> dict[str, Any]:
+    """One ``screws`` entry as the wire has it (its screw, ``angle`` in radians, its contacts)."""
+    name = f"screws[{index}]"
+    out: dict[str, Any] = {k: _vec(segment[k], 3, f"{name}.{k}") for k in ("axis", "point", "l", "m") if k in segment}
+    out["angle"] = float(segment["angle"])
+    out["env_contacts"] = [
+        {"point": _vec(p, 3, f"{name}.env_contacts"), "normal": _vec(n, 3, f"{name}.env_contacts")}
+        for p, n in segment.get("env_contacts", ())
+    ]
+    return out
 
 
 def plan_query(fields: dict[str, Any]) -> list[tuple[str, str]]:
     """The query parameters of a binary or ``.npy`` plan request carrying ``fields`` (:func:`plan_fields`)."""
-    params: list[tuple[str, str]] = [(f"screw_{k}", ",".join(map(repr, v))) for k, v in fields["screw"].items()]
+    params = [(f"screw_{k}", ",".join(map(repr, v))) for k, v in fields.get("screw", {}).items()]
     params += [("env_contact", ",".join(map(repr, e["point"] + e["normal"]))) for e in fields["env_contacts"]]
     for key, value in fields.items():
         if key in ("screw", "env_contacts"):
+            continue
+        if key == "screws":  # the segments: a JSON list
+            params.append((key, pydantic_core.to_json(value).decode()))
             continue
         if key in _VECTOR_OPTIONS:
             params.append((key, ",".join(map(repr, value))))
@@ -244,8 +265,14 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         bbox_method: str | None = None,
         include: Sequence[str] | None = None,
         gripper: Mapping[str, Any] | None = None,
+        screws: Sequence[Mapping[str, Any]] | None = None,
     ) -> PlanResult:
         """Plan grasps of one object's cloud (N, 3) for a task screw (axis + point, or l + m).
+
+        ``screws`` gives the task as a sequence instead: ``[{"axis", "point", "angle",
+        "env_contacts"?}, ...]`` (each screw in the request frame at the start, moving with the
+        object; ``angle`` in radians); :attr:`PlanResult.sequence` then holds each segment and the
+        grasps that serve them, and ``poses`` are the first grasp's.
 
         ``cloud_filter`` (``robust`` or ``none``) and ``segment`` (``none``, or ``auto`` for a scene
         crop, with ``object_hint`` a point near the wanted object, shape (3,), metres) say how the

@@ -181,6 +181,98 @@ class CloudReport:
 
 
 @dataclass(frozen=True)
+class SegmentPlan:
+    """How one segment of a sequence scored the grid.
+
+    Attributes:
+        index: The segment's place in the sequence (0 first).
+        object_pose: ``T_request,O`` at the segment's start (moved by the earlier ones), shape (4, 4).
+        scorer: ``network`` or ``socp`` for this segment.
+        scorer_reason: Why the exact SOCP scored it, else ``None``.
+        region_cells: Occupied cells in the segment's region.
+    """
+
+    index: int
+    object_pose: Array
+    scorer: str
+    scorer_reason: str | None
+    region_cells: int
+
+    @classmethod
+    def from_json(cls, body: dict[str, Any]) -> SegmentPlan:
+        """Parse one ``sequence.segments`` entry."""
+        return cls(
+            int(body["index"]),
+            np.asarray(body["object_pose"]["matrix"], dtype=np.float64),
+            str(body["scorer"]),
+            body.get("scorer_reason"),
+            int(body["region_cells"]),
+        )
+
+
+@dataclass(frozen=True)
+class SequenceGrasp:
+    """One grasp of a sequence's plan, serving segments ``first`` to ``last`` (inclusive).
+
+    Attributes:
+        first: The first segment it serves.
+        last: The last.
+        object_pose: ``T_request,O`` where the grasp is taken, shape (4, 4).
+        set_down_pose: ``T_request,O`` where the object is set down for the next grasp, shape
+            (4, 4); ``None`` for the last grasp.
+        region_cells: Occupied cells in every region of its segments.
+        poses: Ranked poses, request frame, at ``object_pose``.
+    """
+
+    first: int
+    last: int
+    object_pose: Array
+    set_down_pose: Array | None
+    region_cells: int
+    poses: list[Pose]
+
+    @classmethod
+    def from_json(cls, body: dict[str, Any]) -> SequenceGrasp:
+        """Parse one ``sequence.grasps`` entry."""
+        down = body.get("set_down_pose")
+        return cls(
+            int(body["first"]),
+            int(body["last"]),
+            np.asarray(body["object_pose"]["matrix"], dtype=np.float64),
+            None if down is None else np.asarray(down["matrix"], dtype=np.float64),
+            int(body["region_cells"]),
+            [Pose.from_json(p) for p in body["poses"]],
+        )
+
+
+@dataclass(frozen=True)
+class SequencePlan:
+    """The plan of a sequence of screws: each segment, and the fewest grasps serving them in order.
+
+    Attributes:
+        segments: Each segment's scoring.
+        grasps: The grasps, in order.
+        single_grasp: One grasp serves every segment.
+        regrasps: Grasps after the first.
+    """
+
+    segments: list[SegmentPlan]
+    grasps: list[SequenceGrasp]
+    single_grasp: bool
+    regrasps: int
+
+    @classmethod
+    def from_json(cls, body: dict[str, Any]) -> SequencePlan:
+        """Parse a plan response's ``sequence``."""
+        return cls(
+            [SegmentPlan.from_json(s) for s in body["segments"]],
+            [SequenceGrasp.from_json(g) for g in body["grasps"]],
+            bool(body["single_grasp"]),
+            int(body["regrasps"]),
+        )
+
+
+@dataclass(frozen=True)
 class PlanResult:
     """A plan: ranked poses, the grasping region and the box, in the request frame.
 
@@ -206,6 +298,8 @@ class PlanResult:
             request lay outside the network's training envelope); ``None`` otherwise.
         model: The network (or ``socp``) that scored the grid.
         timing_ms: The service's stage timings.
+        sequence: The sequence's plan when the request gave ``screws`` (``poses`` and the region
+            are then its first grasp's), else ``None``.
         raw: The whole response body.
     """
 
@@ -227,7 +321,8 @@ class PlanResult:
     scorer_reason: str | None
     model: str
     timing_ms: dict[str, float]
-    raw: dict[str, Any] = field(repr=False)
+    sequence: SequencePlan | None = None
+    raw: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_json(cls, body: dict[str, Any]) -> PlanResult:
@@ -252,6 +347,7 @@ class PlanResult:
             scorer_reason=body.get("scorer_reason"),
             model=body["model"],
             timing_ms=dict(body["timing_ms"]),
+            sequence=None if body.get("sequence") is None else SequencePlan.from_json(body["sequence"]),
             raw=body,
         )
 

@@ -46,7 +46,7 @@ def fge_eval(
 ) -> None:
     """FGE and FGE@1 of one trial, with the random and centre baselines (DESIGN.md section 6)."""
     from screwmetric.geometry import load_cloud
-    from service.convert import plan_params_to_domain
+    from service.convert import plan_params_to_domain, single_screw
     from service.planner.fge import fge_trial
     from service.planner.pipeline import network_scorer
 
@@ -54,9 +54,9 @@ def fge_eval(
         params = _params(
             screw_axis, screw_point, up, env_contact, object_hint, cloud_filter, segment, grid_pitch=grid_pitch
         )
-        screw, options = plan_params_to_domain(params)
+        task, options = plan_params_to_domain(params)
         points = load_cloud(cloud).points
-        result = fge_trial(points, screw, options, k=k, m=m, seed=seed, network=network_scorer(model))
+        result = fge_trial(points, single_screw(task), options, k=k, m=m, seed=seed, network=network_scorer(model))
     payload = result.to_dict()
     if as_json:
         print_json(payload)

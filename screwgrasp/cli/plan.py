@@ -17,6 +17,20 @@ Vec3Opt = tuple[float, float, float]
 CloudArg = Annotated[Path, typer.Argument(help="Cloud file (.ply, .pcd, .xyz, .npy), metres, request frame.")]
 AxisOpt = Annotated[Vec3Opt, typer.Option("--screw-axis", help="Unit direction of the task screw.")]
 PointOpt = Annotated[Vec3Opt, typer.Option("--screw-point", help="A point on the task screw, metres.")]
+ScrewAxisOpt = Annotated[
+    Vec3Opt | None, typer.Option("--screw-axis", help="Unit direction of the task screw (or give --screws).")
+]
+ScrewPointOpt = Annotated[
+    Vec3Opt | None, typer.Option("--screw-point", help="A point on the task screw, metres (or give --screws).")
+]
+ScrewsOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--screws",
+        help='A task as a sequence of screws: a JSON file [{"axis", "point", "angle", "env_contacts"?}, ...] '
+        "(request frame at the start, radians).",
+    ),
+]
 UpOpt = Annotated[Vec3Opt, typer.Option("--up", help="Up direction in the cloud's frame.")]
 CloudFilterOpt = Annotated[
     str,
@@ -52,9 +66,24 @@ def _gripper(text: str) -> dict[str, Any]:
     return value
 
 
+def _screws(path: Path) -> list[Any]:
+    """The segments of a ``--screws`` file: a JSON list of ``{axis, point, angle, env_contacts?}`` objects."""
+    import json
+
+    from screwmetric.errors import InvalidInputError
+
+    try:
+        value = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise InvalidInputError(f"--screws {path}: {exc}", field="screws") from exc
+    if not isinstance(value, list):
+        raise InvalidInputError(f"--screws {path}: a JSON list of segments expected", field="screws")
+    return value
+
+
 def _params(
-    axis: Vec3Opt,
-    point: Vec3Opt,
+    axis: Vec3Opt | None,
+    point: Vec3Opt | None,
     up: Vec3Opt,
     env: list[str] | None,
     object_hint: Vec3Opt | None,
@@ -62,7 +91,10 @@ def _params(
     segment: str,
     **extra: Any,
 ) -> PlanParams:
-    """The plan parameters of a command's flags: the task, the cloud options, and ``extra`` as they are."""
+    """The plan parameters of a command's flags: the task, the cloud options, and ``extra`` as they are.
+
+    The screw is ``axis`` and ``point`` when either is given; ``extra`` may carry ``screws`` instead.
+    """
     from screwmetric.errors import InvalidInputError
     from service.schemas import EnvContactIn, PlanParams, ScrewIn
 
@@ -75,8 +107,11 @@ def _params(
         if len(values) != 6:
             raise InvalidInputError(f"--env-contact {text!r}: six numbers expected", field="env_contacts")
         contacts.append(EnvContactIn(point=values[:3], normal=values[3:]))
+    given = axis is not None or point is not None
     return PlanParams(
-        screw=ScrewIn(axis=list(axis), point=list(point)),
+        screw=ScrewIn(axis=None if axis is None else list(axis), point=None if point is None else list(point))
+        if given
+        else None,
         up=list(up),
         env_contacts=contacts,
         object_hint=None if object_hint is None else list(object_hint),
@@ -88,8 +123,9 @@ def _params(
 
 def plan(
     cloud: CloudArg,
-    screw_axis: AxisOpt,
-    screw_point: PointOpt,
+    screw_axis: ScrewAxisOpt = None,
+    screw_point: ScrewPointOpt = None,
+    screws: ScrewsOpt = None,
     up: UpOpt = (0.0, 0.0, 1.0),
     env_contact: EnvOpt = None,
     cloud_filter: CloudFilterOpt = "robust",
@@ -122,11 +158,11 @@ def plan(
     as_json: Annotated[bool, typer.Option("--json", help="Print exactly the HTTP response body.")] = False,
     rerun: Annotated[Path | None, typer.Option("--rerun", help="Write a Rerun recording (.rrd).")] = None,
 ) -> None:
-    """Plan the ideal grasping region and ranked Panda poses for a task screw."""
+    """Plan the ideal grasping region and ranked Panda poses for a task screw (or a sequence: --screws)."""
     from screwmetric.geometry import load_cloud
+    from screwmetric.geometry.screw import Screw
     from service.convert import plan_params_to_domain, plan_result_to_wire
-    from service.planner.pipeline import network_scorer
-    from service.planner.pipeline import plan as run_plan
+    from service.planner.pipeline import network_scorer, plan_task
     from service.schemas import INCLUDE_PARTS
 
     with reported_errors(as_json):
@@ -142,17 +178,19 @@ def plan(
             "include": list(INCLUDE_PARTS) if include and "all" in include else list(include or []),
             "frame_id": frame_id,
             **({} if gripper is None else {"gripper": _gripper(gripper)}),
+            **({} if screws is None else {"screws": _screws(screws)}),
         }
         params = _params(screw_axis, screw_point, up, env_contact, object_hint, cloud_filter, segment, **flags)
-        screw, options = plan_params_to_domain(params)
+        task, options = plan_params_to_domain(params)
         cloud_data = load_cloud(cloud)
         pair_scorer = network_scorer(model) if options.scorer == "network" else None
-        result = run_plan(cloud_data.points, screw, options, scorer=pair_scorer)
+        result = plan_task(cloud_data.points, task, options, scorer=pair_scorer)
         body = plan_result_to_wire(result, frame_id, bbox, params.include)  # validated: not on a hot path
         if rerun is not None:
             from service.planner.rerun_log import write_plan_recording
 
-            write_plan_recording(rerun, cloud_data.points, screw, options, result)
+            first = task if isinstance(task, Screw) else task[0].screw  # the recording draws one screw
+            write_plan_recording(rerun, cloud_data.points, first, options, result)
     if as_json:
         print_json(body.model_dump(mode="json"))
         return
@@ -178,6 +216,12 @@ def plan(
         if p.certificate is not None:
             eta = f"  eta {p.certificate.eta:.4f} N m" if p.certificate.eta is not None else f"  {p.certificate.status}"
         typer.echo(f"{p.rank:>4} {p.score:6.3f} {p.approach_face:>4}  {pos:<28} {quat:<34} {p.width:6.4f}{eta}")
+    if body.sequence is not None:
+        seq = body.sequence
+        typer.echo(f"sequence: {len(seq.segments)} segments, {len(seq.grasps)} grasps ({seq.regrasps} regrasps)")
+        for g in seq.grasps:
+            best = f"best pose at {[round(v, 4) for v in g.poses[0].position]} m" if g.poses else "no pose"
+            typer.echo(f"  grasp for segments {g.first}-{g.last}: {g.region_cells} cells, {len(g.poses)} poses, {best}")
     typer.echo("timing (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in body.timing_ms.items()))
     if rerun is not None:
         typer.echo(f"rerun recording: {rerun}")

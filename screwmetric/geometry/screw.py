@@ -8,6 +8,14 @@ Validation rules (section 3):
     * ``l`` is normalised when ``| ||l|| - 1 | <= 1e-3`` and refused otherwise (zero included);
     * after normalisation ``|l . m| <= 1e-6``, refused otherwise.
 
+A screw motion (pitch ``h``, metres per radian) moves a frame by
+
+    ``T(theta) = exp([S] theta) = [[R(theta), (I - R(theta)) q + h theta l], [0, 1]]``
+
+with ``R(theta)`` the rotation by ``theta`` about ``l`` (right-handed; rotation vector
+``theta l``, by ``scipy.spatial.transform.Rotation``) and ``q`` any point on the line
+(:func:`screw_transform`, :func:`screw_motion`).
+
 All arrays are float64; lengths in metres.
 """
 
@@ -17,8 +25,9 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
-from screwmetric.errors import InvalidScrewError, InvalidTransformError
+from screwmetric.errors import InvalidInputError, InvalidScrewError, InvalidTransformError
 from screwmetric.geometry.vectors import cross
 
 #: Largest accepted deviation of ``||l||`` from 1 before ``l`` is refused.
@@ -180,3 +189,46 @@ def distance_point_to_screw(point: ArrayLike, screw: Screw) -> float:
     """
     p = np.asarray(point, dtype=np.float64)
     return float(np.linalg.norm(cross(p, screw.l) - screw.m))
+
+
+def _unit_axis(axis: ArrayLike) -> NDArray[np.float64]:
+    a = np.asarray(axis, dtype=np.float64)
+    norm = float(np.linalg.norm(a)) if a.shape == (3,) else 0.0
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or norm < 1e-9:
+        raise InvalidInputError(f"axis must be a non-zero 3-vector, got {a.tolist()}", field="axis")
+    return a / norm
+
+
+def rodrigues(axis: ArrayLike, angle: float) -> NDArray[np.float64]:
+    """Rotation by ``angle`` (radians, right-handed) about ``axis`` (shape (3,), normalised here).
+
+    Returns:
+        ``I + sin(angle) [a] + (1 - cos(angle)) [a]^2`` (Rodrigues' formula), shape (3, 3), as
+        the rotation of the rotation vector ``angle * a``.
+    """
+    return np.asarray(Rotation.from_rotvec(angle * _unit_axis(axis)).as_matrix(), dtype=np.float64)
+
+
+def screw_transform(axis: ArrayLike, point: ArrayLike, angle: float, pitch: float = 0.0) -> NDArray[np.float64]:
+    """The rigid motion ``exp([S] angle)`` of a screw in the base frame, shape (4, 4).
+
+    Args:
+        axis: Direction of the screw line, shape (3,) (normalised here).
+        point: Any point on the line, shape (3,), metres, base frame.
+        angle: Rotation about the line, radians (right-handed about ``axis``).
+        pitch: Translation along ``axis`` per radian, metres/radian (0 for a pure rotation).
+    """
+    a = _unit_axis(axis)
+    q = np.asarray(point, dtype=np.float64)
+    if q.shape != (3,) or not np.all(np.isfinite(q)):
+        raise InvalidInputError(f"point must be 3 finite numbers, got {q.tolist()}", field="point")
+    r = rodrigues(a, angle)
+    t = np.eye(4)
+    t[:3, :3] = r
+    t[:3, 3] = (np.eye(3) - r) @ q + pitch * angle * a
+    return t
+
+
+def screw_motion(screw: Screw, angle: float, pitch: float = 0.0) -> NDArray[np.float64]:
+    """``exp([S] angle)`` of a Plücker line ``screw`` (:func:`screw_transform` through its point)."""
+    return screw_transform(screw.l, screw.point(), angle, pitch)

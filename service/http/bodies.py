@@ -37,8 +37,8 @@ _SCREW_KEYS = {"screw_axis": "axis", "screw_point": "point", "screw_l": "l", "sc
 _VECTOR_KEYS = plan_option_names("vector")
 _SCALAR_KEYS = plan_option_names("scalar")
 _LIST_KEYS = plan_option_names("list")
-#: Plan fields given as a JSON object.
-_OBJECT_KEYS = {"gripper"}
+#: Plan fields given as JSON (an object; the sequence's list of segments).
+_OBJECT_KEYS = {"gripper", "screws"}
 
 
 async def read_body(request: Request, max_bytes: int) -> bytes:
@@ -72,7 +72,8 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
     ``object_hint`` (``x,y,z``, metres), ``env_contact`` (``px,py,pz,nx,ny,nz``, repeatable), and
     the scalars ``frame_id``, ``cloud_filter``, ``segment``, ``bbox_method``, ``grid_pitch``,
     ``threshold``, ``max_poses``, ``scorer``, ``heuristic``, ``certify``, ``rerank``; ``include``
-    (names separated by commas, or the key repeated); and ``gripper`` as a JSON object. Every field
+    (names separated by commas, or the key repeated); ``gripper`` as a JSON object and ``screws``
+    (a sequence, instead of the ``screw_*`` keys) as a JSON list of segments. Every field
     of :class:`~service.schemas.PlanParams` has its key (a test holds them to it). Unknown keys are
     refused.
 
@@ -99,11 +100,12 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
             try:
                 data[key] = json.loads(value)
             except ValueError as exc:
-                raise InvalidInputError(f"{key} must be a JSON object, got {value!r}", field=key) from exc
+                raise InvalidInputError(f"{key} must be JSON, got {value!r}", field=key) from exc
         else:
             raise InvalidInputError(f"unknown query parameter {key!r}", field=key)
     data.update(lists)
-    data["screw"] = screw
+    if screw or "screws" not in data:
+        data["screw"] = screw
     data["env_contacts"] = env
     try:
         return PlanParams.model_validate(data)

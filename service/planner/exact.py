@@ -51,7 +51,7 @@ def cell_etas(
         fp: The face pair.
         cells: ``(ci, cj)``, shape (M, 2).
         noise: The depth noise the box fit measured, metres (widens the contacts' layer), or ``None``.
-        params: SOCP parameters.
+        params: The plan's SOCP parameters (the pair's own where it has them: :meth:`FacePlan.task_params`).
 
     Returns:
         ``(eta, feasible, contacts)``: shapes (M,) in N m (meaningless where infeasible), (M,)
@@ -61,7 +61,7 @@ def cell_etas(
     if cells.shape[0] == 0:
         return np.zeros(0), np.zeros(0, dtype=bool), contacts
     normals = np.broadcast_to(fp.grid.normals[:1], contacts.shape)
-    result = solve_batch(contacts, normals, fp.screw.l, fp.env_points, fp.env_normals, params)
+    result = solve_batch(contacts, normals, fp.screw.l, fp.env_points, fp.env_normals, fp.task_params(params))
     return np.asarray(result.eta, dtype=np.float64), np.asarray(result.feasible, dtype=bool), contacts
 
 

@@ -64,6 +64,8 @@ class FacePlan:
         cell_priority: The order the poses are tried in, per cell, when the exact re-rank set one
             (:meth:`reranked`, :func:`~service.planner.exact.rerank`); ``None``: the scores.
         cell_eta: The exact SOCP eta of the re-ranked cells, N m (NaN elsewhere), or ``None``.
+        params: This pair's SOCP parameters where they are not the plan's (a later segment of a
+            sequence: gravity in {O} turned by the earlier segments), else ``None``.
     """
 
     faces: ContactFaces
@@ -79,6 +81,7 @@ class FacePlan:
     cell_scores: Array | None = None
     cell_priority: Array | None = None
     cell_eta: Array | None = None
+    params: MetricParams | None = None
     _derived: dict[Any, Any] = field(default_factory=dict, compare=False, repr=False)
 
     def scored(self, cell_scores: Array) -> FacePlan:
@@ -88,6 +91,10 @@ class FacePlan:
     def reranked(self, priority: Array, eta: Array) -> FacePlan:
         """This scored pair with the exact re-rank's priority and etas, shapes (nx - 1, nz - 1)."""
         return replace(self, cell_priority=priority, cell_eta=eta)
+
+    def task_params(self, plan_params: MetricParams) -> MetricParams:
+        """The SOCP parameters of this pair's task: its own (:attr:`params`), else the plan's."""
+        return plan_params if self.params is None else self.params
 
     @property
     def priority(self) -> Array:
@@ -163,7 +170,8 @@ def _candidate_faces(box: OrientedBox, up: Array, options: PlanOptions) -> list[
     return fits
 
 
-def _env_in_object(options: PlanOptions, to_object: Array) -> tuple[Array, Array]:
+def env_in_object(options: PlanOptions, to_object: Array) -> tuple[Array, Array]:
+    """``options.env_contacts`` in the frame of ``to_object`` (``T_O,request``): points (E, 3), unit normals (E, 3)."""
     if not options.env_contacts:
         return np.zeros((0, 3)), np.zeros((0, 3))
     points = np.array([e.point for e in options.env_contacts], dtype=np.float64)
@@ -314,7 +322,7 @@ def prepare(
     face_plans: list[FacePlan] = []
     for k, frame in enumerate(_candidate_faces(box, up, opts)):
         to_object = invert(frame.transform())
-        env_p, env_n = _env_in_object(opts, to_object)
+        env_p, env_n = env_in_object(opts, to_object)
         grid = face_grid(frame.extents, opts.grid_pitch)
         faces = ContactFaces(k, frame, float(frame.extents[1]), grid.shape)
         local, point_cells, occupied = _project(grid, to_object, kept)
@@ -349,8 +357,9 @@ def scorer_for(setup: PlanSetup, scorer: PairScorer, params: MetricParams) -> tu
     envelope = getattr(scorer, "envelope", None)
     if envelope is None:
         return scorer, None
-    reasons: list[str] = envelope.parameter_violations(vars(params))
+    reasons: list[str] = []
     for fp in setup.faces:
+        reasons += envelope.parameter_violations(vars(fp.task_params(params)))
         reasons += envelope_violations(envelope, fp.faces.frame.extents, fp.screw, fp.env_points)
     if not reasons:
         return scorer, None
@@ -360,7 +369,12 @@ def scorer_for(setup: PlanSetup, scorer: PairScorer, params: MetricParams) -> tu
 
 def score_cells(setup: PlanSetup, scorer: PairScorer) -> list[Array]:
     """Step 4 and the cell scores of step 5: per face pair, shape (nx - 1, nz - 1), in [0, 1]."""
-    raws = [scorer(fp.grid.contacts, fp.grid.normals, fp.screw, fp.env_points, fp.env_normals) for fp in setup.faces]
+    raws = [
+        (scorer if fp.params is None or not isinstance(scorer, SocpScorer) else SocpScorer(fp.params))(
+            fp.grid.contacts, fp.grid.normals, fp.screw, fp.env_points, fp.env_normals
+        )
+        for fp in setup.faces
+    ]
     normalised = min_max(np.concatenate(raws))
     cells, offset = [], 0
     for fp, raw in zip(setup.faces, raws, strict=True):

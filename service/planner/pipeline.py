@@ -23,6 +23,7 @@ Orchestration only; each step lives in its own module and is timed (``PlanResult
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from functools import lru_cache
 from typing import Any
@@ -31,15 +32,34 @@ import numpy as np
 from numpy.typing import NDArray
 
 from models.registry import DEFAULT_MODEL, load_model
+from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.grid import cell_centres
 from screwmetric.geometry.screw import Screw
 from screwmetric.geometry.se3 import transform_points
 from screwmetric.socp.fast import solve_batch
 from service.planner.exact import scored_plans
-from service.planner.faces import FacePlan, check_deadline, prepare
+from service.planner.faces import FacePlan, PlanSetup, check_deadline, prepare
 from service.planner.poses import rank_poses
 from service.planner.scoring import NetworkScorer, PairScorer, SocpScorer
-from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult
+from service.planner.sequence import (
+    check_segments,
+    grasp_runs,
+    joint_plans,
+    moved_pose,
+    score_segment,
+    segment_motions,
+    segment_setup,
+)
+from service.planner.types import (
+    GraspPose,
+    GridCells,
+    PlanOptions,
+    PlanResult,
+    ScrewSegment,
+    SequenceGrasp,
+    SequencePlan,
+    Task,
+)
 
 Array = NDArray[np.float64]
 
@@ -98,46 +118,155 @@ def plan(
         RequestTimeoutError: ``deadline`` passed.
     """
     opts = options or PlanOptions()
-    timing: dict[str, float] = {}
-    t0 = tick = time.perf_counter()
-
-    def lap(stage: str) -> None:
-        nonlocal tick
-        now = time.perf_counter()
-        timing[stage] = (now - tick) * 1e3
-        tick = now
-        check_deadline(deadline, stage)
-
+    clock = _Clock(deadline)
     if scorer is None:
         scorer = network_scorer() if opts.scorer == "network" else SocpScorer(opts.params)
     setup = prepare(points, screw, opts, deadline=deadline)
-    timing.update(setup.timing_ms)
-    tick = time.perf_counter()
+    clock.add(setup.timing_ms)
+    face_plans, scorer, scorer_reason = scored_plans(setup, scorer, opts, clock.lap)
+    best = max(float(fp.scores[fp.occupied].max()) for fp in face_plans)
+    return _result(setup, face_plans, opts.threshold * best, scorer, scorer_reason, opts, clock)
 
-    face_plans, scorer, scorer_reason = scored_plans(setup, scorer, opts, lap)
 
+def plan_sequence(
+    points: NDArray[np.floating[Any]],
+    segments: Sequence[ScrewSegment],
+    options: PlanOptions | None = None,
+    *,
+    scorer: PairScorer | None = None,
+    deadline: float | None = None,
+) -> PlanResult:
+    """Plan grasps of one object for a sequence of screws (:mod:`service.planner.sequence`).
+
+    Every segment scores the same grid; the plan's :attr:`~PlanResult.sequence` holds each
+    segment's scoring and the fewest grasps that serve the segments in order, with the object's
+    pose where each is taken and set down. The result's region and poses are its first grasp's;
+    a sequence of one segment plans as :func:`plan` does.
+
+    Args:
+        points: The object's partial cloud in the request frame, shape (N, 3), metres.
+        segments: The task's segments (screws as at the start, request frame), at least one.
+        options: Plan options; their ``env_contacts`` must be empty (each segment has its own).
+        scorer: As for :func:`plan`.
+        deadline: As for :func:`plan`.
+
+    Raises:
+        InvalidInputError: no segment, a bad angle, or ``env_contacts`` beside the segments.
+        Everything :func:`plan` raises.
+    """
+    check_segments(segments)
+    opts = options or PlanOptions()
+    if opts.env_contacts:
+        raise InvalidInputError(
+            "with screws, give each segment its own env_contacts, not the plan's", field="env_contacts"
+        )
+    clock = _Clock(deadline)
+    if scorer is None:
+        scorer = network_scorer() if opts.scorer == "network" else SocpScorer(opts.params)
+    setup = prepare(points, segments[0].screw, replace(opts, env_contacts=segments[0].env_contacts), deadline=deadline)
+    clock.add(setup.timing_ms)
+    motions = segment_motions(segments)
+    scored = [
+        score_segment(segment_setup(setup, seg, motion, opts), scorer, opts, clock.lap)
+        for seg, motion in zip(segments, motions, strict=False)
+    ]
+    runs = grasp_runs([s.region for s in scored])
+    run_plans = [
+        (scored[a].plans, scored[a].cut) if a == b else (joint_plans(scored, a, b), opts.threshold) for a, b in runs
+    ]
+    later = [tuple(rank_poses(plans, cut, opts, setup.cloud.noise)) for plans, cut in run_plans[1:]]
+    clock.lap("sequence")
+    first = scored[0]
+    result = _result(setup, run_plans[0][0], run_plans[0][1], first.scorer, first.scorer_reason, opts, clock)
+    frame = result.object_frame
+    grasps = []
+    for n, (a, b) in enumerate(runs):
+        poses = result.poses if n == 0 else later[n - 1]
+        common = np.logical_and.reduce([np.concatenate([r.ravel() for r in scored[i].region]) for i in range(a, b + 1)])
+        grasps.append(
+            SequenceGrasp(
+                a,
+                b,
+                motions[a] @ frame,
+                None if n == len(runs) - 1 else motions[b + 1] @ frame,
+                int(np.count_nonzero(common)),
+                tuple(moved_pose(p, motions[a]) for p in poses),
+            )
+        )
+    sequence = SequencePlan(
+        tuple(s.summary(i, motions[i] @ frame) for i, s in enumerate(scored)),
+        tuple(grasps),
+        len(runs) == 1,
+        len(runs) - 1,
+    )
+    return replace(result, sequence=sequence)
+
+
+def plan_task(
+    points: NDArray[np.floating[Any]],
+    task: Task,
+    options: PlanOptions | None = None,
+    *,
+    scorer: PairScorer | None = None,
+    deadline: float | None = None,
+) -> PlanResult:
+    """:func:`plan` for one screw, :func:`plan_sequence` for a sequence of segments."""
+    if isinstance(task, Screw):
+        return plan(points, task, options, scorer=scorer, deadline=deadline)
+    return plan_sequence(points, task, options, scorer=scorer, deadline=deadline)
+
+
+class _Clock:
+    """A plan's stage timings: ``lap(stage)`` adds the time since the last lap to ``stage`` (ms)."""
+
+    def __init__(self, deadline: float | None) -> None:
+        self.deadline = deadline
+        self.start = self.tick = time.perf_counter()
+        self.timing: dict[str, float] = {}
+
+    def add(self, stages: dict[str, float]) -> None:
+        self.timing.update(stages)
+        self.tick = time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.timing[stage] = self.timing.get(stage, 0.0) + (now - self.tick) * 1e3
+        self.tick = now
+        check_deadline(self.deadline, stage)
+
+    def total(self) -> dict[str, float]:
+        return {**self.timing, "total": (time.perf_counter() - self.start) * 1e3}
+
+
+def _result(
+    setup: PlanSetup,
+    face_plans: list[FacePlan],
+    cut: float,
+    scorer: PairScorer,
+    scorer_reason: str | None,
+    opts: PlanOptions,
+    clock: _Clock,
+) -> PlanResult:
+    """Steps 3-5 on scored face pairs: the region at ``cut``, the ranked poses, the certificates."""
     kept_scores = np.full(setup.points.shape[0], -np.inf)
     for fp in face_plans:
         kept_scores = np.maximum(kept_scores, fp.scores[fp.point_cells[:, 0], fp.point_cells[:, 1]])
     point_scores = np.full(setup.received, -np.inf)
     point_scores[setup.indices] = kept_scores
-    best = max(float(fp.scores[fp.occupied].max()) for fp in face_plans)
-    cut = opts.threshold * best
     in_region = kept_scores >= cut
     region = setup.indices[in_region]
     centroid = np.asarray(in_region @ setup.points, dtype=np.float64) / max(1, int(np.count_nonzero(in_region)))
-    lap("region")
+    clock.lap("region")
 
     poses = rank_poses(face_plans, cut, opts, setup.cloud.noise)
-    lap("poses")
+    clock.lap("poses")
 
     if opts.certify and poses:
         poses = _certify(poses, face_plans, opts)
-    lap("certify")
+    clock.lap("certify")
 
     best_fp = max(face_plans, key=lambda fp: float(fp.scores[fp.occupied].max()))
     grid_cells = _grid_cells(face_plans)
-    timing["total"] = (time.perf_counter() - t0) * 1e3
     return PlanResult(
         bounding_box=setup.box,
         object_frame=best_fp.faces.frame.transform(),
@@ -153,7 +282,7 @@ def plan(
         scorer="socp" if isinstance(scorer, SocpScorer) else "network",
         scorer_reason=scorer_reason,
         model=scorer.name,
-        timing_ms=timing,
+        timing_ms=clock.total(),
     )
 
 
@@ -163,7 +292,7 @@ def _certify(poses: list[GraspPose], face_plans: list[FacePlan], opts: PlanOptio
         fp = face_plans[pose.faces]
         contacts = transform_points(fp.to_object, pose.contacts)[None]
         result = solve_batch(
-            contacts, fp.grid.normals[:1], fp.screw.l, fp.env_points, fp.env_normals, opts.params
+            contacts, fp.grid.normals[:1], fp.screw.l, fp.env_points, fp.env_normals, fp.task_params(opts.params)
         ).result(0)
         out.append(replace(pose, certificate=result))
     return out

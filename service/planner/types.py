@@ -13,6 +13,7 @@ from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.obb import BoxMethod, OrientedBox
 from screwmetric.geometry.pivot import EnvContact
+from screwmetric.geometry.screw import Screw
 from screwmetric.socp.problem import MetricParams
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import PANDA, Gripper
@@ -234,6 +235,86 @@ class GraspPose:
 
 
 @dataclass(frozen=True)
+class ScrewSegment:
+    """One segment of a task: a turn about a screw (a task is a sequence of them).
+
+    Attributes:
+        screw: The screw in the request frame as it is at the start of the task: a later
+            segment's screw is fixed to the object and moves with it through the earlier segments.
+        angle: The turn about ``screw``, radians (right-handed about ``screw.l``; may be negative).
+        env_contacts: Environment contacts during this segment, request frame, where they are at
+            the segment's start (the world's: a table edge does not move with the object).
+    """
+
+    screw: Screw
+    angle: float
+    env_contacts: tuple[EnvContact, ...] = ()
+
+
+#: What a plan is for: one task screw, or a sequence of segments.
+Task = Screw | tuple[ScrewSegment, ...]
+
+
+@dataclass(frozen=True)
+class SegmentPlan:
+    """How one segment of a sequence scores the plan's grid.
+
+    Attributes:
+        index: The segment's place in the sequence (0 first).
+        object_pose: ``T_request,O`` at the segment's start (the object moved by the earlier
+            segments), shape (4, 4).
+        scorer: ``network`` or ``socp`` for this segment.
+        scorer_reason: Why the exact SOCP scored it (outside the network's envelope), else ``None``.
+        region_cells: Occupied cells in the segment's region.
+    """
+
+    index: int
+    object_pose: Array
+    scorer: str
+    scorer_reason: str | None
+    region_cells: int
+
+
+@dataclass(frozen=True)
+class SequenceGrasp:
+    """One grasp of a sequence's plan, serving a run of consecutive segments.
+
+    Attributes:
+        first: The first segment it serves.
+        last: The last segment it serves (inclusive).
+        object_pose: ``T_request,O`` where the grasp is taken (the run's start), shape (4, 4).
+        set_down_pose: ``T_request,O`` at the run's end, where the object is set down for the next
+            grasp (``None`` for the last grasp), shape (4, 4).
+        region_cells: Occupied cells in every region of the run.
+        poses: Ranked poses, request frame, at ``object_pose``.
+    """
+
+    first: int
+    last: int
+    object_pose: Array
+    set_down_pose: Array | None
+    region_cells: int
+    poses: tuple[GraspPose, ...]
+
+
+@dataclass(frozen=True)
+class SequencePlan:
+    """The plan of a sequence of screws (issue #14).
+
+    Attributes:
+        segments: Each segment's scoring.
+        grasps: The fewest grasps, each serving a run of consecutive segments, in order.
+        single_grasp: One grasp serves every segment.
+        regrasps: ``len(grasps) - 1``.
+    """
+
+    segments: tuple[SegmentPlan, ...]
+    grasps: tuple[SequenceGrasp, ...]
+    single_grasp: bool
+    regrasps: int
+
+
+@dataclass(frozen=True)
 class PlanResult:
     """Everything the planner computed for one request (request frame unless said otherwise).
 
@@ -255,6 +336,8 @@ class PlanResult:
             for (the request lay outside its training envelope), else ``None``.
         model: Model name (for the network scorer) or ``socp``.
         timing_ms: Stage name -> milliseconds.
+        sequence: The sequence's plan when the request gave ``screws`` (the region and poses above
+            are then its first grasp's), else ``None``.
     """
 
     bounding_box: OrientedBox
@@ -272,3 +355,4 @@ class PlanResult:
     scorer_reason: str | None
     model: str
     timing_ms: dict[str, float]
+    sequence: SequencePlan | None = None

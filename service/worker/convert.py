@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from service.convert import cloud_to_domain, plan_params_to_domain
+from service.convert import cloud_to_domain, plan_params_to_domain, single_screw
 from service.worker.schemas import ErrorOut, EvaluationOut, FgeOut, TrialIn
 from service.worker.store import Evaluation
 from service.worker.trial import Trial
@@ -12,7 +12,7 @@ from service.worker.trial import Trial
 
 def trial_to_domain(trial: TrialIn) -> Trial:
     """The decoded :class:`~service.worker.trial.Trial` of a trial document."""
-    screw, options = plan_params_to_domain(trial.plan)
+    task, options = plan_params_to_domain(trial.plan)
     return Trial(
         trial_id=trial.trial_id,
         object=trial.object,
@@ -21,7 +21,7 @@ def trial_to_domain(trial: TrialIn) -> Trial:
         source=trial.source,
         points=cloud_to_domain(trial.cloud),
         frame_id=trial.plan.frame_id,
-        screw=screw,
+        screw=single_screw(task),
         options=options,
         response=trial.response,
         meta=dict(trial.meta),

@@ -423,3 +423,32 @@ def test_the_lean_default_has_the_summary_and_no_point_lists():
     result = PlanResult.from_json(fake_plan_body())
     assert result.include == () and result.region_count == 3
     assert result.region_indices.size == 0 and result.point_scores.size == 0
+
+
+def test_every_transport_answers_the_same_sequence(server):
+    """A two-segment task (pivot, then a turn about the vertical) over binary, JSON and gRPC."""
+    scene = box_scene(n=3000, seed=5, noise=0.001)
+    points = scene.points.astype(np.float32)
+    segments = [
+        {
+            "axis": scene.screw.l,
+            "point": scene.edge_mid,
+            "angle": 0.3,
+            "env_contacts": [(e.point, e.normal) for e in scene.env],
+        },
+        {"axis": (0.0, 0.0, 1.0), "point": scene.center, "angle": -1.0},
+    ]
+    with GraspClient(server.url) as binary, GraspClient(server.url, encoding="json") as as_json:
+        results = [binary.plan(points, screws=segments), as_json.plan(points, screws=segments)]
+    with GrpcGraspClient(server.grpc) as grpc_client:
+        results.append(grpc_client.plan(points, screws=segments))
+    shapes = []
+    for r in results:
+        seq = r.sequence
+        assert seq is not None and len(seq.segments) == 2
+        assert seq.regrasps == len(seq.grasps) - 1 and seq.single_grasp == (seq.regrasps == 0)
+        assert seq.grasps[0].first == 0 and seq.grasps[-1].last == 1
+        np.testing.assert_allclose(seq.grasps[0].poses[0].matrix, r.poses[0].matrix, atol=1e-6)
+        shapes.append([(g.first, g.last, g.region_cells, len(g.poses)) for g in seq.grasps])
+        shapes[-1].append(tuple(s.scorer for s in seq.segments))
+    assert shapes[0] == shapes[1] == shapes[2]

@@ -210,3 +210,45 @@ def test_plan_json_reports_the_cloud(real_clouds_dir):
     assert (cloud.cloud_filter, cloud.segment, cloud.estimator) == ("none", "none", "min_max")
     assert cloud.received == cloud.kept == points.shape[0] and cloud.outliers == 0
     assert cloud.noise_m is None and cloud.support_plane is None
+
+
+def test_plan_a_sequence_from_a_screws_file(real_clouds_dir, tmp_path):
+    """``--screws FILE``: the in-process sequence plan's answer, and a refusal naming the field."""
+    from screwmetric.geometry.screw import screw_from_axis_point
+    from service.planner.pipeline import network_scorer, plan_sequence
+    from service.planner.types import ScrewSegment
+
+    path = real_clouds_dir / "cheezit_cracker_box.ply"
+    points = load_cloud(path).points
+    task = pivot_task(points)
+    up = [0.0, 0.0, 1.0]
+    centre = points.mean(axis=0).tolist()
+    env = [{"point": list(map(float, e.point)), "normal": list(map(float, e.normal))} for e in task.env]
+    segments = [
+        {"axis": task.screw.l.tolist(), "point": task.edge_mid.tolist(), "angle": 0.3, "env_contacts": env},
+        {"axis": up, "point": centre, "angle": 1.2},
+    ]
+    file = tmp_path / "task.json"
+    file.write_text(json.dumps(segments))
+    result = runner.invoke(app, ["plan", str(path), "--screws", str(file), "--model", MODEL, "--json"])
+    assert result.exit_code == 0, result.output
+    body = PlanResponse.model_validate(json.loads(result.stdout))
+    expected = plan_sequence(
+        points,
+        [ScrewSegment(task.screw, 0.3, task.env), ScrewSegment(screw_from_axis_point(up, centre), 1.2)],
+        scorer=network_scorer(MODEL),
+    ).sequence
+    assert body.sequence is not None and expected is not None
+    assert body.sequence.regrasps == expected.regrasps and body.sequence.single_grasp == expected.single_grasp
+    assert [(g.first, g.last, g.region_cells) for g in body.sequence.grasps] == [
+        (g.first, g.last, g.region_cells) for g in expected.grasps
+    ]
+    human = runner.invoke(app, ["plan", str(path), "--screws", str(file), "--model", MODEL])
+    assert human.exit_code == 0 and "sequence: 2 segments" in human.stdout
+    both = runner.invoke(
+        app, ["plan", str(path), "--screws", str(file), "--screw-axis", "0", "0", "1", "--screw-point", "0", "0", "0"]
+    )
+    assert both.exit_code == 2
+    file.write_text("{}")
+    bad = runner.invoke(app, ["plan", str(path), "--screws", str(file), "--json"])
+    assert bad.exit_code == 2 and json.loads(bad.stdout)["error"]["field"] == "screws"

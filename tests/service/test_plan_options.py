@@ -45,6 +45,7 @@ QUERY = [
     ("include", "region_points"),
     ("env_contact", "0.5,0.1,0,0,0,1"),
     ("gripper", '{"max_opening": 0.085}'),
+    ("screws", '[{"axis": [0, 0, 1], "point": [0.5, 0.1, 0], "angle": 0.5}]'),
 ]
 
 
@@ -55,6 +56,7 @@ def test_every_plan_option_has_its_query_parameter():
     for name in FIELDS - {"screw"}:
         assert getattr(params, name) != getattr(defaults, name), name
     assert params.gripper.max_opening == 0.085
+    assert params.screws is not None and params.screws[0].angle == 0.5
 
 
 @pytest.mark.parametrize("client", [GraspClient, AsyncGraspClient])

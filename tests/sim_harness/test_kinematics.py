@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from screwmetric.errors import InvalidTransformError
+from screwmetric.geometry.screw import rodrigues
 from sim_harness.errors import UnreachablePoseError
-from sim_harness.motion import rodrigues, rotation_angle
+from sim_harness.motion import rotation_angle
 from sim_harness.panda import HOME_Q
 from sim_harness.robot import PandaRobot
 from tests.sim_harness.conftest import DOWN, tcp

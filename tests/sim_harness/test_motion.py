@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.screw import rodrigues
 from screwmetric.geometry.se3 import invert, validate_transform
-from sim_harness.motion import interpolate_poses, rodrigues, rotation_angle, screw_motion_poses
+from sim_harness.motion import interpolate_poses, rotation_angle, screw_motion_poses
 from tests.sim_harness.conftest import DOWN, tcp
 
 

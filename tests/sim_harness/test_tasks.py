@@ -5,8 +5,8 @@ import pytest
 
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.obb import OrientedBox
+from screwmetric.geometry.screw import rodrigues
 from screwmetric.geometry.synthetic import box_scene
-from sim_harness.motion import rodrigues
 from sim_harness.tasks import make_task, make_task_from_points, object_box, turned_angle
 
 

@@ -1,0 +1,189 @@
+"""Tasks as sequences of screws: every segment scored on one grid, and the fewest grasps that serve them.
+
+A task is a sequence of screw motions ``(S_1, theta_1), ..., (S_n, theta_n)``. Each screw is given
+in the request frame as it is at the start and is fixed to the object, so the object's motion
+before segment ``i`` is (right-handed turns, :func:`~screwmetric.geometry.screw.screw_motion`)
+
+    ``M_1 = I,  M_{i+1} = M_i exp([S_i] theta_i)``
+
+(``exp([M S] theta) = M exp([S] theta) M^-1`` for the screw moved by ``M``). In the object's frame
+{O}, a body-fixed screw is the same line in every segment; what changes is the world:
+
+* gravity in {O} at segment ``i`` is ``R_O^T R_i^T R_O g_1`` (``R_i`` the rotation of ``M_i``,
+  ``R_O`` of ``T_request,O``, ``g_1`` the plan's gravity in {O}); once it leaves ``-z`` the
+  network's training envelope no longer holds and the segment is scored by the exact SOCP
+  (:func:`~service.planner.faces.scorer_for` says so);
+* a segment's environment contacts are world points, given where they are at its start, so in
+  the object's start frame they are ``M_i^-1 e``.
+
+Each segment scores the plan's grid as a plan does (:func:`~service.planner.exact.scored_plans`).
+A cell's score relative to its segment's best occupied cell is ``r_i``; segment ``i``'s region is
+the occupied cells with ``r_i >= threshold``, the plan's own region rule. A run of consecutive
+segments ``a..b`` can be served by one grasp when their regions share a cell; its joint score is
+``min_i r_i`` over the run and its region the cells scoring at least ``threshold``. The fewest
+grasps come from extending each run as far as its regions keep a common cell: a run that
+cannot be extended by one segment cannot be by more (a sub-run of a servable run is servable), so
+the greedy cut is optimal for splitting a sequence into consecutive runs. A run of one segment
+is that segment's plan as it stands (its scores, exact re-rank and poses).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.pivot import EnvContact
+from screwmetric.geometry.screw import screw_motion, transform_screw
+from screwmetric.geometry.se3 import invert, transform_points
+from service.planner.exact import scored_plans
+from service.planner.faces import FacePlan, PlanSetup, env_in_object
+from service.planner.scoring import PairScorer, SocpScorer
+from service.planner.types import GraspPose, PlanOptions, ScrewSegment, SegmentPlan
+
+Array = NDArray[np.float64]
+
+#: Gravity in {O} within this of the plan's (m/s^2) is the plan's: a turn about the vertical.
+GRAVITY_TOLERANCE = 1e-9
+
+
+def segment_motions(segments: Sequence[ScrewSegment]) -> list[Array]:
+    """``M_i``, the object's motion before each segment and after the last, request frame.
+
+    Returns:
+        ``len(segments) + 1`` transforms, shape (4, 4) each; the first is the identity.
+    """
+    motions = [np.eye(4)]
+    for seg in segments:
+        motions.append(motions[-1] @ screw_motion(seg.screw, seg.angle))
+    return motions
+
+
+def _moved_env(contacts: tuple[EnvContact, ...], motion: Array) -> tuple[EnvContact, ...]:
+    """World contacts at a segment's start, in the request frame of the object's start pose (``M^-1 e``)."""
+    back = invert(motion)
+    out = []
+    for e in contacts:
+        point = transform_points(back, np.asarray(e.point, dtype=np.float64)[None])[0]
+        normal = back[:3, :3] @ np.asarray(e.normal, dtype=np.float64)
+        out.append(EnvContact(tuple(float(v) for v in point), tuple(float(v) for v in normal)))  # type: ignore[arg-type]
+    return tuple(out)
+
+
+def segment_setup(setup: PlanSetup, segment: ScrewSegment, motion: Array, opts: PlanOptions) -> PlanSetup:
+    """The plan's setup with ``segment``'s task on every face pair (``motion``: ``M_i``).
+
+    The grid, the cloud and the hand's checks stay the plan's (the grasp is fixed to the object).
+    """
+    env = replace(opts, env_contacts=_moved_env(segment.env_contacts, motion))
+    faces = []
+    for fp in setup.faces:
+        env_p, env_n = env_in_object(env, fp.to_object)
+        rot_o = invert(fp.to_object)[:3, :3]  # R_O
+        gravity = rot_o.T @ motion[:3, :3].T @ rot_o @ np.asarray(opts.params.gravity)
+        params = None
+        if np.max(np.abs(gravity - np.asarray(opts.params.gravity))) > GRAVITY_TOLERANCE:
+            params = opts.params.with_updates(gravity=tuple(float(v) for v in gravity))
+        screw = transform_screw(fp.to_object, segment.screw)
+        faces.append(replace(fp, screw=screw, env_points=env_p, env_normals=env_n, params=params))
+    return replace(setup, faces=tuple(faces))
+
+
+@dataclass(frozen=True)
+class ScoredSegment:
+    """One segment's scored face pairs.
+
+    Attributes:
+        plans: The face pairs as the segment scores them.
+        relative: Per pair, the cells' scores over the segment's best occupied cell's, shape (nx - 1, nz - 1).
+        region: Per pair, the occupied cells of the segment's region.
+        cut: The segment's region threshold on its own scores (``threshold`` x its best occupied cell's).
+        scorer: The scorer that scored it (the SOCP outside the network's envelope).
+        scorer_reason: Why it is not the one asked for, else ``None``.
+    """
+
+    plans: list[FacePlan]
+    relative: list[Array]
+    region: list[NDArray[np.bool_]]
+    cut: float
+    scorer: PairScorer
+    scorer_reason: str | None
+
+    def summary(self, index: int, object_pose: Array) -> SegmentPlan:
+        """What the response says of the segment (``object_pose``: ``T_request,O`` at its start)."""
+        cells = int(sum(int(np.count_nonzero(r)) for r in self.region))
+        used = "socp" if isinstance(self.scorer, SocpScorer) else "network"
+        return SegmentPlan(index, object_pose, used, self.scorer_reason, cells)
+
+
+def score_segment(setup: PlanSetup, scorer: PairScorer, opts: PlanOptions, lap: Callable[[str], None]) -> ScoredSegment:
+    """Score one segment's setup as a plan scores its face pairs, with its region."""
+    plans, used, reason = scored_plans(setup, scorer, opts, lap)
+    best = max(float(fp.scores[fp.occupied].max()) for fp in plans)
+    # every occupied cell scoring the worst (best 0): all of them are the region, as in a plan
+    relative = [fp.scores / best if best > 0.0 else np.where(fp.occupied, 1.0, 0.0) for fp in plans]
+    region = [fp.occupied & (r >= opts.threshold) for fp, r in zip(plans, relative, strict=True)]
+    return ScoredSegment(plans, relative, region, opts.threshold * best, used, reason)
+
+
+def grasp_runs(regions: Sequence[Sequence[NDArray[np.bool_]]]) -> list[tuple[int, int]]:
+    """The fewest runs of consecutive segments whose regions share a cell (module docstring).
+
+    Args:
+        regions: Per segment, per face pair, the region's cells (boolean masks of one shape per pair).
+
+    Returns:
+        ``(first, last)`` per run, inclusive, in order. A segment whose region is empty is a run
+        of its own (no grasp serves it with another).
+    """
+    runs: list[tuple[int, int]] = []
+    first = 0
+    while first < len(regions):
+        common = [r.copy() for r in regions[first]]
+        last = first
+        while last + 1 < len(regions):
+            joined = [c & r for c, r in zip(common, regions[last + 1], strict=True)]
+            if not any(j.any() for j in joined):
+                break
+            common, last = joined, last + 1
+        runs.append((first, last))
+        first = last + 1
+    return runs
+
+
+def joint_plans(segments: Sequence[ScoredSegment], first: int, last: int) -> list[FacePlan]:
+    """The face pairs scored by a run's joint score ``min_i r_i`` (its order; no exact etas)."""
+    out = []
+    for k, fp in enumerate(segments[first].plans):
+        joint = np.minimum.reduce([segments[i].relative[k] for i in range(first, last + 1)])
+        out.append(fp.scored(joint).reranked(joint, np.full(joint.shape, np.nan)))
+    return out
+
+
+def check_segments(segments: Sequence[ScrewSegment]) -> None:
+    """A sequence has at least one segment and finite angles.
+
+    Raises:
+        InvalidInputError: an empty sequence or a non-finite angle (``field="screws"``).
+    """
+    if not segments:
+        raise InvalidInputError("screws must hold at least one segment", field="screws")
+    for i, seg in enumerate(segments):
+        if not np.isfinite(seg.angle):
+            raise InvalidInputError(f"screws[{i}].angle must be a finite number of radians", field="screws")
+
+
+def moved_pose(pose: GraspPose, motion: Array) -> GraspPose:
+    """A grasp fixed to the object, after the object moved by ``motion`` (request frame, (4, 4))."""
+    rot = motion[:3, :3]
+    return replace(
+        pose,
+        matrix=motion @ pose.matrix,
+        pregrasp_matrix=motion @ pose.pregrasp_matrix,
+        approach=rot @ pose.approach,
+        closing=rot @ pose.closing,
+        contacts=transform_points(motion, pose.contacts),
+    )

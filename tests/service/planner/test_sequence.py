@@ -1,0 +1,174 @@
+"""Tasks as sequences of screws (issue #14): the object's motion, each segment's world, the fewest grasps.
+
+Oracles: screw motions worked out by hand; gravity and table contacts carried into the moved
+object's frame by hand (``R^T g``, ``M^-1 e``); the fewest grasps by brute force over every split
+of the sequence into consecutive runs, on regions taken from independent single-screw plans (the
+exact SOCP's); and the single-screw plan itself for a sequence of one segment.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.obb import OrientedBox
+from screwmetric.geometry.pivot import EnvContact, pivot_edge
+from screwmetric.geometry.screw import screw_from_axis_point, screw_motion, transform_screw
+from screwmetric.geometry.synthetic import sensor_scene
+from service.planner.faces import prepare
+from service.planner.pipeline import plan, plan_sequence
+from service.planner.sequence import grasp_runs, segment_motions, segment_setup
+from service.planner.types import PlanOptions, ScrewSegment
+
+BOX = (0.16, 0.06, 0.21)
+
+
+def fewest_runs(regions: list[np.ndarray]) -> int:
+    """The fewest consecutive runs whose regions share a cell, over every split (brute force)."""
+    n = len(regions)
+    best = n
+    for cuts in itertools.product([False, True], repeat=n - 1):
+        bounds = [0, *[i + 1 for i, cut in enumerate(cuts) if cut], n]
+        runs = list(itertools.pairwise(bounds))
+        if all(np.logical_and.reduce(regions[a:b]).any() for a, b in runs):
+            best = min(best, len(runs))
+    return best
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_the_greedy_runs_are_the_fewest(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 7))
+    regions = [rng.random((2, 4)) < rng.uniform(0.2, 0.7) for _ in range(n)]
+    for r in regions:  # every segment has a region (the planner's always holds its best cell)
+        r.flat[rng.integers(r.size)] = True
+    runs = grasp_runs([[r[:1], r[1:]] for r in regions])  # two "face pairs" of one row each
+    assert len(runs) == fewest_runs(regions)
+    assert runs[0][0] == 0 and runs[-1][1] == n - 1
+    assert all(b + 1 == c for (_, b), (c, _) in itertools.pairwise(runs))  # consecutive, no gap
+
+
+def test_a_turn_moves_a_point_as_worked_by_hand():
+    # 90 degrees about z through (1, 0, 0): the origin goes to (1, -1, 0)
+    turn = screw_motion(screw_from_axis_point([0, 0, 1], [1, 0, 0]), np.pi / 2)
+    np.testing.assert_allclose(turn @ [0, 0, 0, 1], [1, -1, 0, 1], atol=1e-12)
+
+
+def test_later_screws_move_with_the_object():
+    """``M_3 = M_2 exp([S_2] t_2)``: the same as turning about the second screw where the first turn took it."""
+    s1 = screw_from_axis_point([0, 0, 1], [0.1, 0.0, 0.0])
+    s2 = screw_from_axis_point([1, 0, 0], [0.0, 0.05, 0.2])
+    motions = segment_motions([ScrewSegment(s1, 0.7), ScrewSegment(s2, -0.4)])
+    first = screw_motion(s1, 0.7)
+    moved = transform_screw(first, s2)  # the second screw after the first turn, world frame
+    np.testing.assert_allclose(motions[0], np.eye(4))
+    np.testing.assert_allclose(motions[1], first, atol=1e-12)
+    np.testing.assert_allclose(motions[2], screw_motion(moved, -0.4) @ first, atol=1e-12)
+
+
+def test_a_tilted_segment_sees_gravity_and_the_table_where_they_are():
+    scene = sensor_scene(extents=BOX, n=3000, noise=0.0005)
+    setup = prepare(scene.points, scene.truth.screw, PlanOptions())
+    theta = 0.4
+    motion = screw_motion(screw_from_axis_point([1, 0, 0], [0, 0, 0]), theta)  # a tilt about the request's x
+    table = EnvContact((0.3, 0.1, 0.0), (0.0, 0.0, 1.0))
+    seg = ScrewSegment(scene.truth.screw, 0.1, (table,))
+    moved = segment_setup(setup, seg, motion, PlanOptions())
+    c, s = np.cos(theta), np.sin(theta)
+    g_start = np.array([0.0, -9.81 * s, -9.81 * c])  # R_x(theta)^T (0, 0, -9.81), by hand
+    back = np.array([0.3, 0.1 * c, -0.1 * s])  # R_x(theta)^T e, by hand
+    n_back = np.array([0.0, s, c])
+    for fp in moved.faces:
+        rot = fp.to_object[:3, :3]
+        assert fp.params is not None
+        np.testing.assert_allclose(fp.params.gravity, rot @ g_start, atol=1e-9)
+        np.testing.assert_allclose(fp.env_points[0], rot @ back + fp.to_object[:3, 3], atol=1e-9)
+        np.testing.assert_allclose(fp.env_normals[0], rot @ n_back, atol=1e-9)
+    # a turn about the vertical leaves gravity as it was: the network's parameters still hold
+    level = segment_setup(setup, seg, screw_motion(screw_from_axis_point([0, 0, 1], [0.5, 0, 0]), 1.0), PlanOptions())
+    assert all(fp.params is None for fp in level.faces)
+
+
+def test_one_segment_plans_as_one_screw(scorer):
+    scene = sensor_scene(extents=BOX, n=4000, noise=0.001, outliers=0.02)
+    one = plan(scene.points, scene.truth.screw, PlanOptions(env_contacts=scene.truth.env), scorer=scorer)
+    seq = plan_sequence(scene.points, [ScrewSegment(scene.truth.screw, 0.5, scene.truth.env)], scorer=scorer)
+    assert seq.sequence is not None and seq.sequence.single_grasp and seq.sequence.regrasps == 0
+    np.testing.assert_array_equal(seq.region_indices, one.region_indices)
+    assert len(seq.poses) == len(one.poses)
+    for a, b in zip(seq.poses, one.poses, strict=True):
+        np.testing.assert_array_equal(a.matrix, b.matrix)
+    grasp = seq.sequence.grasps[0]
+    np.testing.assert_allclose(grasp.object_pose, one.object_frame)
+    assert grasp.set_down_pose is None
+    for a, b in zip(grasp.poses, one.poses, strict=True):
+        np.testing.assert_allclose(a.matrix, b.matrix)
+
+
+def test_a_repeated_turn_about_the_vertical_keeps_one_grasp_and_its_region(scorer):
+    scene = sensor_scene(extents=BOX, n=4000, noise=0.001)
+    up = screw_from_axis_point([0, 0, 1], scene.truth.center)
+    one = plan(scene.points, up, PlanOptions(), scorer=scorer)
+    seq = plan_sequence(scene.points, [ScrewSegment(up, 0.8)] * 3, scorer=scorer)
+    assert seq.sequence is not None
+    assert seq.sequence.single_grasp and seq.sequence.regrasps == 0 and len(seq.sequence.grasps) == 1
+    np.testing.assert_array_equal(seq.region_indices, one.region_indices)
+    assert [s.scorer for s in seq.sequence.segments] == ["network"] * 3
+
+
+def test_the_regrasps_are_the_fewest_the_segments_regions_allow():
+    """Pivots about opposite bottom edges want opposite ends of the box: the oracle splits by brute force.
+
+    Zero turns keep the object where it is, so each segment's region is that of a plan of its screw
+    alone (the exact SOCP's, every cell solved): the oracle does not use the sequence code.
+    """
+    scene = sensor_scene(extents=BOX, n=4000, noise=0.0005)
+    box = OrientedBox(scene.truth.center, scene.truth.rotation, scene.truth.extents)
+    edges = [pivot_edge(box, face) for face in (0, 1, 0, 0, 1)]
+    opts = PlanOptions(scorer="socp", rerank=0)
+    regions = []
+    for e in edges:
+        single = plan(scene.points, e.screw, PlanOptions(scorer="socp", rerank=0, env_contacts=e.env))
+        grid = single.grid
+        best = grid.score[grid.occupied].max()
+        regions.append(grid.occupied & (grid.score >= opts.threshold * best))
+    seq = plan_sequence(scene.points, [ScrewSegment(e.screw, 0.0, e.env) for e in edges], opts)
+    assert seq.sequence is not None
+    expected = fewest_runs(regions)
+    assert expected >= 2  # the case is one where a regrasp is needed
+    assert seq.sequence.regrasps == expected - 1
+    assert [s.region_cells for s in seq.sequence.segments] == [int(r.sum()) for r in regions]
+    for g in seq.sequence.grasps:  # each grasp's cells lie in every region it serves
+        assert g.region_cells == int(np.logical_and.reduce(regions[g.first : g.last + 1]).sum())
+        assert g.poses
+
+
+def test_the_object_is_set_down_where_its_run_left_it(scorer):
+    scene = sensor_scene(extents=BOX, n=4000, noise=0.0005)
+    box = OrientedBox(scene.truth.center, scene.truth.rotation, scene.truth.extents)
+    pivots = [pivot_edge(box, 0), pivot_edge(box, 1)]
+    seq = plan_sequence(scene.points, [ScrewSegment(p.screw, 0.3, p.env) for p in pivots], scorer=scorer)
+    assert seq.sequence is not None
+    motions = segment_motions([ScrewSegment(p.screw, 0.3) for p in pivots])
+    for g in seq.sequence.grasps:
+        np.testing.assert_allclose(g.object_pose, motions[g.first] @ seq.object_frame, atol=1e-12)
+        if g.set_down_pose is not None:
+            np.testing.assert_allclose(g.set_down_pose, motions[g.last + 1] @ seq.object_frame, atol=1e-12)
+    # the tilted second segment is outside the network's envelope, and says so
+    assert seq.sequence.segments[1].scorer == "socp" and "gravity" in (seq.sequence.segments[1].scorer_reason or "")
+
+
+def test_bad_sequences_are_refused():
+    scene = sensor_scene(extents=BOX, n=2000)
+    with pytest.raises(InvalidInputError) as info:
+        plan_sequence(scene.points, [])
+    assert info.value.field == "screws"
+    with pytest.raises(InvalidInputError) as info:
+        plan_sequence(scene.points, [ScrewSegment(scene.truth.screw, float("nan"))])
+    assert info.value.field == "screws"
+    with pytest.raises(InvalidInputError) as info:
+        plan_sequence(scene.points, [ScrewSegment(scene.truth.screw, 0.3)], PlanOptions(env_contacts=scene.truth.env))
+    assert info.value.field == "env_contacts"
