@@ -35,7 +35,8 @@ def main() -> None:
     from screwmetric.geometry.screw import screw_from_axis_point
     from screwmetric.geometry.synthetic import sensor_scene
     from service.planner.pipeline import network_scorer, plan, plan_sequence
-    from service.planner.types import PlanOptions, ScrewSegment
+    from service.planner.task import ScrewSegment
+    from service.planner.types import PlanOptions
 
     torch.set_num_threads(1)
     scene = sensor_scene(extents=(0.16, 0.06, 0.21), n=args.points, noise=0.001, outliers=0.02)

@@ -30,6 +30,8 @@ RANDOM_POINT_HALF = 0.1
 MU_SIGMAS = 4.0
 #: The parameters the data held fixed (at :class:`~screwmetric.socp.problem.MetricParams`' defaults).
 FIXED_PARAMETERS = ("mu_env", "e_r", "f_max", "mass", "gravity", "com")
+#: The task load's parameters: zero in every label (the data generator never sets them).
+UNLOADED = ("external_force", "external_torque")
 
 
 def _same_value(value: Any, trained: float | tuple[float, ...], atol: float = 1e-9) -> bool:
@@ -154,7 +156,8 @@ class TrainingEnvelope:
         """Why a plan's SOCP parameters (``MetricParams`` as a mapping of its fields) lie outside.
 
         The friction must fall in :attr:`mu_range`; every parameter the data held fixed must be
-        that value (to 1e-9). A card that states neither checks nothing.
+        that value (to 1e-9); a task load (:data:`UNLOADED`) must be zero, as in all the data. A
+        card that states no friction range or fixed parameters checks only the load.
         """
         out = []
         if self.mu_range is not None and not self.mu_range[0] <= float(params["mu"]) <= self.mu_range[1]:
@@ -162,6 +165,10 @@ class TrainingEnvelope:
                 f"the finger friction mu = {float(params['mu']):.3f} is outside the training data's "
                 f"{self.mu_range[0]:.2f}-{self.mu_range[1]:.2f}"
             )
+        for name in UNLOADED:  # every label was computed with no task load
+            if name in params and np.any(np.asarray(params[name], dtype=float) != 0.0):
+                value = np.asarray(params[name], dtype=float).tolist()
+                out.append(f"{name} = {value}: the training data had no external load")
         for name, trained in self.fixed_params:
             if not _same_value(params[name], trained):
                 shown = list(trained) if isinstance(trained, tuple) else trained

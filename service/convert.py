@@ -18,19 +18,13 @@ from screwmetric.geometry.se3 import pose_from_matrix, quaternions_from_rotation
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
-from service.planner.types import (
-    GraspPose,
-    GridCells,
-    PlanOptions,
-    PlanResult,
-    ScrewSegment,
-    SequencePlan,
-    Task,
-)
+from service.planner.task import ScrewSegment, Task, TaskLoad
+from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult, SequencePlan
 from service.schemas import (
     INCLUDE_PARTS,
     CloudIn,
     IncludePart,
+    LoadIn,
     MetricRequest,
     MetricResponse,
     PlanParams,
@@ -63,6 +57,8 @@ def metric_request_to_domain(request: MetricRequest) -> tuple[GraspInstance, Met
         mass=request.mass,
         gravity=(request.gravity[0], request.gravity[1], request.gravity[2]),
         com=(request.com[0], request.com[1], request.com[2]),
+        external_force=(request.external_force[0], request.external_force[1], request.external_force[2]),
+        external_torque=(request.external_torque[0], request.external_torque[1], request.external_torque[2]),
     )
     return instance, params
 
@@ -159,8 +155,18 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Task, PlanOptions]:
         certify=params.certify,
         rerank=params.rerank,
         env_contacts=_env_contacts(params.env_contacts),
+        load=None if params.load is None else _load_to_domain(params.load),
     )
     return task, options
+
+
+def _vec3(values: Sequence[float]) -> tuple[float, float, float]:
+    return (float(values[0]), float(values[1]), float(values[2]))
+
+
+def _load_to_domain(load: LoadIn) -> TaskLoad:
+    com, point = (None if v is None else _vec3(v) for v in (load.com, load.point))
+    return TaskLoad(float(load.mass), com, _vec3(load.force), point, _vec3(load.torque))
 
 
 #: Decimals of the geometry a plan response carries: 1 micrometre for lengths, 1e-6 for unit vectors,
@@ -322,17 +328,13 @@ def plan_result_to_body(
 
 
 def _sequence_to_body(sequence: SequencePlan) -> dict[str, Any]:
+    segments = [
+        {"index": s.index, "object_pose": _frame(s.object_pose), "scorer": s.scorer}
+        | {"scorer_reason": s.scorer_reason, "region_cells": s.region_cells}
+        for s in sequence.segments
+    ]
     return {
-        "segments": [
-            {
-                "index": seg.index,
-                "object_pose": _frame(seg.object_pose),
-                "scorer": seg.scorer,
-                "scorer_reason": seg.scorer_reason,
-                "region_cells": seg.region_cells,
-            }
-            for seg in sequence.segments
-        ],
+        "segments": segments,
         "grasps": [
             {
                 "first": g.first,

@@ -46,6 +46,14 @@ class MetricRequest(WireModel):
     mass: float = Field(_DEFAULTS.mass, ge=0, description="Object mass, kg.")
     gravity: Vec3 = Field(default_factory=lambda: list(_DEFAULTS.gravity), description="Gravity in {O}, m/s^2.")
     com: Vec3 = Field(default_factory=lambda: list(_DEFAULTS.com), description="Centre of mass in {O}, metres.")
+    external_force: Vec3 = Field(
+        default_factory=lambda: list(_DEFAULTS.external_force),
+        description="Task load: the force the world applies to the object, N, in {O}.",
+    )
+    external_torque: Vec3 = Field(
+        default_factory=lambda: list(_DEFAULTS.external_torque),
+        description="The load's moment about {O}'s origin, N m (e.g. -tau_r l for a resisting screw).",
+    )
     solver: Literal["fast", "reference"] = Field("fast", description="Fast conic path or the cvxpy reference.")
 
 
@@ -112,6 +120,16 @@ class ScrewSegmentIn(ScrewIn):
         default_factory=list,
         description="Environment contacts during this segment, request frame, where they are at its start.",
     )
+
+
+class LoadIn(WireModel):
+    """The object's mass and centre of mass, and a task load the world applies, request frame."""
+
+    mass: float = Field(_DEFAULTS.mass, ge=0, description="Object mass, kg.")
+    com: Vec3 | None = Field(None, description="Centre of mass, metres (default: the box centre).")
+    force: Vec3 = Field(default_factory=lambda: [0.0] * 3, description="Force on the object in the task, N.")
+    point: Vec3 | None = Field(None, description="Where the force acts, metres (default: the centre of mass).")
+    torque: Vec3 = Field(default_factory=lambda: [0.0] * 3, description="A pure torque (e.g. -tau_r l), N m.")
 
 
 class GripperIn(WireModel):
@@ -182,6 +200,11 @@ class PlanParams(WireModel):
     )
     env_contacts: list[EnvContactIn] = Field(default_factory=list, description="Environment contacts, request frame.")
     gripper: GripperIn = Field(default_factory=GripperIn)
+    load: LoadIn | None = Field(
+        None,
+        description="The object's mass, centre of mass and task load (default: 0.5 kg at the box centre, no load); "
+        "a plan with one is scored by the exact SOCP.",
+    )
 
 
 def plan_option_names(kind: Literal["scalar", "vector", "list"]) -> frozenset[str]:

@@ -68,8 +68,12 @@ def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
     for key in _VECTOR_OPTIONS:
         if options.get(key) is not None:
             options[key] = _vec(options[key], 3, key)
-    if options.get("gripper") is not None:
-        options["gripper"] = dict(options["gripper"])
+    for key in ("gripper", "load"):  # JSON objects; vectors (lists, tuples, arrays) as lists of floats
+        if options.get(key) is not None:
+            options[key] = {
+                k: v if v is None or isinstance(v, str | bool | int | float) else [float(x) for x in v]
+                for k, v in options[key].items()
+            }
     if options.get("include") is not None:
         options["include"] = [str(part) for part in options["include"]]
     task: dict[str, Any] = {"screw": screw} if screw or segments is None else {}
@@ -266,13 +270,13 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         include: Sequence[str] | None = None,
         gripper: Mapping[str, Any] | None = None,
         screws: Sequence[Mapping[str, Any]] | None = None,
+        load: Mapping[str, Any] | None = None,
     ) -> PlanResult:
         """Plan grasps of one object's cloud (N, 3) for a task screw (axis + point, or l + m).
 
-        ``screws`` gives the task as a sequence instead: ``[{"axis", "point", "angle",
-        "env_contacts"?}, ...]`` (each screw in the request frame at the start, moving with the
-        object; ``angle`` in radians); :attr:`PlanResult.sequence` then holds each segment and the
-        grasps that serve them, and ``poses`` are the first grasp's.
+        ``screws`` gives a sequence instead: ``[{"axis", "point", "angle", "env_contacts"?}, ...]``
+        (screws as at the start, moving with the object; radians); :attr:`PlanResult.sequence`
+        then holds the segments and their grasps, and ``poses`` are the first grasp's.
 
         ``cloud_filter`` (``robust`` or ``none``) and ``segment`` (``none``, or ``auto`` for a scene
         crop, with ``object_hint`` a point near the wanted object, shape (3,), metres) say how the
@@ -281,6 +285,8 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         ``rerank``: how many of the network's best cells the service solves by the exact SOCP and
         tries first (each pose of them carries :attr:`Pose.eta`); ``None`` leaves the service's
         default (32), ``0`` keeps the network's order alone.
+        ``load``: the object's ``mass`` (kg), ``com``, and a task load, ``force`` (N) at ``point``
+        and ``torque`` (N m), request frame; scored by the exact SOCP (``scorer_reason`` says so).
         ``include`` names the heavy parts of the answer to add (it is lean by default): ``grid``
         (every cell), ``region_points`` (:attr:`PlanResult.region_indices` and
         :attr:`PlanResult.region_scores`), ``point_scores`` (:attr:`PlanResult.point_scores`).

@@ -184,12 +184,8 @@ class CloudReport:
 class SegmentPlan:
     """How one segment of a sequence scored the grid.
 
-    Attributes:
-        index: The segment's place in the sequence (0 first).
-        object_pose: ``T_request,O`` at the segment's start (moved by the earlier ones), shape (4, 4).
-        scorer: ``network`` or ``socp`` for this segment.
-        scorer_reason: Why the exact SOCP scored it, else ``None``.
-        region_cells: Occupied cells in the segment's region.
+    Its place (``index``, 0 first), ``object_pose`` (``T_request,O`` at its start, (4, 4)),
+    ``scorer``, ``scorer_reason`` (why the exact SOCP scored it) and ``region_cells``.
     """
 
     index: int
@@ -215,8 +211,7 @@ class SequenceGrasp:
     """One grasp of a sequence's plan, serving segments ``first`` to ``last`` (inclusive).
 
     Attributes:
-        first: The first segment it serves.
-        last: The last.
+        first, last: The first and the last segment it serves.
         object_pose: ``T_request,O`` where the grasp is taken, shape (4, 4).
         set_down_pose: ``T_request,O`` where the object is set down for the next grasp, shape
             (4, 4); ``None`` for the last grasp.
@@ -252,8 +247,7 @@ class SequencePlan:
     Attributes:
         segments: Each segment's scoring.
         grasps: The grasps, in order.
-        single_grasp: One grasp serves every segment.
-        regrasps: Grasps after the first.
+        single_grasp, regrasps: One grasp serves every segment; grasps after the first.
     """
 
     segments: list[SegmentPlan]

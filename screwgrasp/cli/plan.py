@@ -52,7 +52,8 @@ EnvOpt = Annotated[
 ]
 
 
-def _gripper(text: str) -> dict[str, Any]:
+def _json_object(text: str, flag: str, field: str) -> dict[str, Any]:
+    """A flag's JSON object (``--gripper``, ``--load``)."""
     import json
 
     from screwmetric.errors import InvalidInputError
@@ -60,9 +61,9 @@ def _gripper(text: str) -> dict[str, Any]:
     try:
         value = json.loads(text)
     except ValueError as exc:
-        raise InvalidInputError(f"--gripper {text!r}: a JSON object expected", field="gripper") from exc
+        raise InvalidInputError(f"{flag} {text!r}: a JSON object expected", field=field) from exc
     if not isinstance(value, dict):
-        raise InvalidInputError(f"--gripper {text!r}: a JSON object expected", field="gripper")
+        raise InvalidInputError(f"{flag} {text!r}: a JSON object expected", field=field)
     return value
 
 
@@ -154,6 +155,14 @@ def plan(
         str | None,
         typer.Option("--gripper", help="Gripper fields over the Panda hand's, as JSON: '{\"max_opening\": 0.085}'."),
     ] = None,
+    load: Annotated[
+        str | None,
+        typer.Option(
+            "--load",
+            help='Mass, centre of mass and task load, as JSON: \'{"mass": 1.2, "torque": [0, 0, -0.3]}\' '
+            "(request frame; fields mass, com, force, point, torque).",
+        ),
+    ] = None,
     model: Annotated[str, typer.Option("--model", help="Shipped network for the network scorer.")] = DEFAULT_MODEL,
     as_json: Annotated[bool, typer.Option("--json", help="Print exactly the HTTP response body.")] = False,
     rerun: Annotated[Path | None, typer.Option("--rerun", help="Write a Rerun recording (.rrd).")] = None,
@@ -177,7 +186,8 @@ def plan(
             **({} if rerank is None else {"rerank": rerank}),
             "include": list(INCLUDE_PARTS) if include and "all" in include else list(include or []),
             "frame_id": frame_id,
-            **({} if gripper is None else {"gripper": _gripper(gripper)}),
+            **({} if gripper is None else {"gripper": _json_object(gripper, "--gripper", "gripper")}),
+            **({} if load is None else {"load": _json_object(load, "--load", "load")}),
             **({} if screws is None else {"screws": _screws(screws)}),
         }
         params = _params(screw_axis, screw_point, up, env_contact, object_hint, cloud_filter, segment, **flags)

@@ -16,9 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from models.names import DEFAULT_MODEL
-from screwgrasp.numbers.entries import PAPER_ROBOT, percent, span
 from screwgrasp.numbers.exact_tables import rerank_table
-from screwgrasp.numbers.measurement import runs_of
+from screwgrasp.numbers.measurement import markdown_table as _table
+from screwgrasp.numbers.measurement import percent, runs_of, span
+from screwgrasp.numbers.task_tables import sequence_cost, study_table, task_table
 
 Renderer = Callable[[Mapping[str, Any]], str]
 #: The shipped weights' directory (one folder per model, each with its ``card.json``).
@@ -42,11 +43,6 @@ def _source(doc: Mapping[str, Any], name: str) -> str:
     )
 
 
-def _table(head: Sequence[str], align: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    lines = [f"| {' | '.join(head)} |", f"| {' | '.join(align)} |"]
-    return lines + [f"| {' | '.join(row)} |" for row in rows]
-
-
 def _measured(
     doc: Mapping[str, Any], name: str, head: list[str], align: list[str], rows: list[list[str]], note: str = ""
 ) -> str:
@@ -56,56 +52,6 @@ def _measured(
 
 def _versus(value: float, lo: float, hi: float) -> str:
     return "below the range" if value < lo else "above the range" if value > hi else "within the range"
-
-
-def _task_table(doc: Mapping[str, Any]) -> str:
-    """docs/harness.md's task-success table: ours and the baseline per task and seed, both seeds.
-
-    The ``tasks`` measurement's first two runs are the defaults (seeds 0 and 1); the next two,
-    when present, plan the same trials with ``--rerank 0`` (ours only).
-    """
-    runs = runs_of(doc, "tasks")
-    by_seed = [run.raw["summary"]["by_task"] for run in runs[:2]]
-    unranked = [run.raw["summary"]["by_task"] for run in runs[2:4]]
-    asks = {"pivot": "≥ 90 %", "pour": "≥ 95 %", "screw": "≥ 80 %"}
-    turn = {"pivot": "30°", "pour": "90°", "screw": "90°"}
-    head = ["task", "ours, seed 0", "baseline, seed 0", "ours, seed 1", "baseline, seed 1"]
-    head += ["both seeds, ours vs baseline"]
-    head += ["ours with `rerank=0`, both seeds"] if unranked else []
-    head += ["issue #10 asks", "paper (real Panda)"]
-    rows = []
-    for task, paper in PAPER_ROBOT.items():
-        cells = [f"{task} ({turn.get(task, '')})"]
-        for t in by_seed:
-            n = t[task]["executed"]
-            cells += [f"**{t[task]['ours_success']}/{n}**", f"{t[task]['baseline_success']}/{n}"]
-        ours, base, n = (sum(t[task][k] for t in by_seed) for k in ("ours_success", "baseline_success", "executed"))
-        cells.append(f"**{ours}/{n}** vs {base}/{n}")
-        if unranked:
-            plain, m = (sum(t[task][k] for t in unranked) for k in ("ours_success", "executed"))
-            cells.append(f"{plain}/{m}")
-        rows.append([*cells, asks.get(task, ""), paper])
-    errors = sum(t[task]["plan_errors"] for t in by_seed for task in t)
-    trials = sum(t[task]["trials"] for t in by_seed for task in t)
-    lines = _table(head, ["---"] + ["---:"] * (len(head) - 1), rows)
-    return "\n".join([*lines, "", f"Plan errors: {errors} of {trials} trials (`make numbers`, docs/numbers.json)."])
-
-
-def _study_table(doc: Mapping[str, Any]) -> str:
-    """docs/harness.md's FGE table of the 400-trial protocol: the network and both baselines, one run."""
-    overall = _raw(doc, "study-400")["report"]["overall"]
-    names = {
-        "network": "**screwgrasp (network `v2`, the default exact re-rank)**",
-        "random": "random ranking (mean of 1,000 draws per trial)",
-        "centre": "pose nearest the box centre",
-    }
-    rows = []
-    for key, label in names.items():
-        fge, at1 = overall["scores"][key]["fge"], overall["scores"][key]["fge_at_1"]
-        fractions = (percent(fge["fraction_ge_0_9"]), percent(at1["fraction_ge_0_9"]))
-        rows.append([label, f"{fge['median']:.3f}", fractions[0], f"{at1['median']:.3f}", fractions[1]])
-    head = ["ranking (same run)", "FGE median", "FGE ≥ 0.9", "FGE@1 median", "FGE@1 ≥ 0.9"]
-    return "\n".join(_table(head, ["---"] + ["---:"] * 4, rows))
 
 
 def _plan_cells(raw: Mapping[str, Any], bold: bool = False) -> str:
@@ -367,12 +313,13 @@ def _datagen_short(doc: Mapping[str, Any]) -> str:
 
 #: The regions of the docs that ``render`` rewrites too, by file (relative to the repository).
 DOC_REGIONS: dict[str, dict[str, Renderer]] = {
-    "docs/harness.md": {"tasks-table": _task_table, "study-400-table": _study_table},
+    "docs/harness.md": {"tasks-table": task_table, "study-400-table": study_table},
     "docs/planner.md": {
         "plan-2k": _plan_size("plan-sizes", 0),
         "plan-20k": _plan_size("plan", 0, bold=True),
         "plan-200k": _plan_size("plan-sizes", 1),
         "rerank-table": rerank_table,
+        "sequence-cost-table": sequence_cost,
     },
     "docs/geometry.md": {"cloud-extents": _cloud_extents, "cloud-real": _cloud_real},
     "docs/fge.md": {

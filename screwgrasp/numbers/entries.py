@@ -15,34 +15,23 @@ from screwgrasp.numbers.exact_tables import MEASUREMENTS
 from screwgrasp.numbers.measurement import (
     CommandRun,
     Measurement,
+    percent,
     read_client_check,
     read_junit,
     read_locust_csv,
     read_study,
+    span,
 )
+from screwgrasp.numbers.task_tables import PAPER_ROBOT, SEQUENCE_MEASUREMENTS
 
 #: The metric's worked example of the README (contacts, inward normals and task direction in {O}).
 GRASP_EXAMPLE = '{"c1": [0, -0.03, 0], "n1": [0, 1, 0], "c2": [0, 0.03, 0], "n2": [0, -1, 0], "l": [1, 0, 0]}'
 #: The paper's mean FGE on its real clouds (DESIGN.md section 10), beside ours.
 PAPER_REAL_FGE = {"cheezit_cracker_box": ("CheezIt", "0.99"), "domino_sugar_box": ("Domino", "0.784")}
-#: The paper's robot: successful trials per task (DESIGN.md section 10).
-PAPER_ROBOT = {"pivot": "13/16", "pour": "10/11", "screw": "5/15"}
 #: Cuboids of the short datagen runs (the full sets take 10-15 minutes).
 DATAGEN_CUBOIDS = {"v1": 8, "v2": 16}
 #: The true narrow side of bench cloud's box, millimetres (16 x 7 x 21 cm).
 CLOUD_NARROW_MM = 70.0
-
-
-def span(values: Iterable[float], digits: int = 2) -> str:
-    """``lo–hi`` of ``values`` to ``digits`` decimals, or one value when both ends print the same."""
-    items = sorted(values)
-    lo, hi = f"{items[0]:.{digits}f}", f"{items[-1]:.{digits}f}"
-    return lo if lo == hi else f"{lo}–{hi}"
-
-
-def percent(fraction: float) -> str:
-    """A fraction as ``53.8 %``."""
-    return f"{100 * fraction:.1f} %"
 
 
 def du_size(text: str) -> str:
@@ -349,6 +338,7 @@ REGISTRY: tuple[Measurement, ...] = (
         fresh=tuple(f"out/numbers/tasks-{seed}{tail}" for tail in ("", "-rerank0") for seed in (0, 1)),
     ),
     *MEASUREMENTS,
+    *SEQUENCE_MEASUREMENTS,
     Measurement("client-check", "client install", ("make client-check",), 30, _client, read=read_client_check),
     Measurement(
         "demo",

@@ -14,7 +14,7 @@ import re
 import shlex
 import sys
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -225,3 +225,21 @@ class Measurement:
     files: Mapping[str, str] = field(default_factory=dict)
     ok_returncodes: tuple[int, ...] = (0,)
     row: bool = True
+
+
+def markdown_table(head: Sequence[str], align: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    """A Markdown table's lines: the head, the alignment row, one line per row."""
+    lines = [f"| {' | '.join(head)} |", f"| {' | '.join(align)} |"]
+    return lines + [f"| {' | '.join(row)} |" for row in rows]
+
+
+def span(values: Iterable[float], digits: int = 2) -> str:
+    """``lo–hi`` of ``values`` to ``digits`` decimals, or one value when both ends print the same."""
+    items = sorted(values)
+    lo, hi = f"{items[0]:.{digits}f}", f"{items[-1]:.{digits}f}"
+    return lo if lo == hi else f"{lo}–{hi}"
+
+
+def percent(fraction: float) -> str:
+    """A fraction as ``53.8 %``."""
+    return f"{100 * fraction:.1f} %"

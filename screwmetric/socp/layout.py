@@ -7,8 +7,8 @@ the variables are
 
 (``9 + 3K`` columns), ``q = -e_eta`` (maximise eta), ``P = 0``, and the rows of ``A`` are
 
-    rows 0..2            zero cone    sum of forces               = -M g
-    rows 3..5            zero cone    sum of moments - eta l      = -com x M g
+    rows 0..2            zero cone    sum of forces               = -(M g + F_ext)
+    rows 3..5            zero cone    sum of moments - eta l      = -(com x M g + tau_ext)
     rows 6, 7            nonnegative  f_i >= 0
     rows 8, 9            nonnegative  f_i <= f_max
     rows 10 .. 10+K-1    nonnegative  g_k >= 0
@@ -208,9 +208,8 @@ class ConicLayout:
     def rhs(self, params: MetricParams) -> Array:
         """The vector b, shape (n_rows,)."""
         b = np.zeros(self.n_rows)
-        weight = params.weight
-        b[0:3] = -weight
-        b[3:6] = -cross(np.asarray(params.com), weight)
+        b[0:3] = -params.load_force
+        b[3:6] = -params.load_moment
         b[list(self.row_f_upper)] = params.f_max
         return b
 

@@ -32,6 +32,11 @@ class MetricParams:
         mass: Object mass, kilograms, >= 0. Default 0.5 kg.
         gravity: Gravity acceleration in {O}, m/s^2, shape (3,). Default ``(0, 0, -9.81)``.
         com: Centre of mass in {O}, metres, shape (3,). Default the box centre ``(0, 0, 0)``.
+        external_force: A task load: the force the world applies to the object during the task
+            (a resisting mechanism, a wall, shifting contents), N, in {O}, shape (3,). Default none.
+        external_torque: The load's moment about {O}'s origin (``p x F`` of a force at ``p`` plus
+            any pure torque, e.g. ``-tau_r l`` of a screw that resists turning), N m, in {O}.
+            Default none.
     """
 
     mu: float = 0.3
@@ -41,6 +46,8 @@ class MetricParams:
     mass: float = 0.5
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     com: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0))
+    external_force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    external_torque: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         for name in ("mu", "mu_env", "e_r", "f_max"):
@@ -49,7 +56,7 @@ class MetricParams:
                 raise InvalidMetricParamsError(f"{name} must be a finite number > 0, got {value!r}", field=name)
         if not (np.isfinite(self.mass) and self.mass >= 0):
             raise InvalidMetricParamsError(f"mass must be a finite number >= 0 kg, got {self.mass!r}", field="mass")
-        for name in ("gravity", "com"):
+        for name in ("gravity", "com", "external_force", "external_torque"):
             vec = np.asarray(getattr(self, name), dtype=np.float64)
             if vec.shape != (3,) or not np.all(np.isfinite(vec)):
                 raise InvalidMetricParamsError(
@@ -61,6 +68,18 @@ class MetricParams:
     def weight(self) -> Array:
         """The gravity force ``M g`` in {O}, newtons, shape (3,)."""
         return self.mass * np.asarray(self.gravity)
+
+    @property
+    def load_force(self) -> Array:
+        """Every force on the object but the contacts': ``M g + F_ext``, N, shape (3,)."""
+        return np.asarray(self.weight + np.asarray(self.external_force), dtype=np.float64)
+
+    @property
+    def load_moment(self) -> Array:
+        """Their moment about {O}'s origin: ``com x M g + tau_ext``, N m, shape (3,)."""
+        return np.asarray(
+            np.cross(np.asarray(self.com), self.weight) + np.asarray(self.external_torque), dtype=np.float64
+        )
 
     def with_updates(self, **changes: Any) -> MetricParams:
         """Return a copy with some fields changed (validated again)."""
@@ -76,6 +95,8 @@ class MetricParams:
             "mass": self.mass,
             "gravity": list(self.gravity),
             "com": list(self.com),
+            "external_force": list(self.external_force),
+            "external_torque": list(self.external_torque),
         }
 
 

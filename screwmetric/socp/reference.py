@@ -70,8 +70,10 @@ def solve_reference(instance: GraspInstance, params: MetricParams | None = None)
             constraints.append(cp.SOC(p.mu_env * eg[k], cp.hstack([ea[k], eb[k]])))
 
     weight = p.weight
-    constraints.append(sum(forces) + weight == 0)
-    constraints.append(sum(moments) + np.cross(p.com, weight) == eta * instance.direction)
+    constraints.append(sum(forces) + weight + np.asarray(p.external_force) == 0)
+    constraints.append(
+        sum(moments) + np.cross(p.com, weight) + np.asarray(p.external_torque) == eta * instance.direction
+    )
 
     problem = cp.Problem(cp.Maximize(eta), constraints)
     try:

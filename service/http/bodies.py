@@ -38,7 +38,7 @@ _VECTOR_KEYS = plan_option_names("vector")
 _SCALAR_KEYS = plan_option_names("scalar")
 _LIST_KEYS = plan_option_names("list")
 #: Plan fields given as JSON (an object; the sequence's list of segments).
-_OBJECT_KEYS = {"gripper", "screws"}
+_OBJECT_KEYS = {"gripper", "screws", "load"}
 
 
 async def read_body(request: Request, max_bytes: int) -> bytes:
@@ -72,7 +72,7 @@ def params_from_query(items: Iterable[tuple[str, str]]) -> PlanParams:
     ``object_hint`` (``x,y,z``, metres), ``env_contact`` (``px,py,pz,nx,ny,nz``, repeatable), and
     the scalars ``frame_id``, ``cloud_filter``, ``segment``, ``bbox_method``, ``grid_pitch``,
     ``threshold``, ``max_poses``, ``scorer``, ``heuristic``, ``certify``, ``rerank``; ``include``
-    (names separated by commas, or the key repeated); ``gripper`` as a JSON object and ``screws``
+    (names separated by commas, or the key repeated); ``gripper`` and ``load`` as JSON objects and ``screws``
     (a sequence, instead of the ``screw_*`` keys) as a JSON list of segments. Every field
     of :class:`~service.schemas.PlanParams` has its key (a test holds them to it). Unknown keys are
     refused.

@@ -338,6 +338,7 @@ def prepare(
                 point_cells,
                 occupied,
                 transform_points(to_object, conditioned.scene),
+                params=None if opts.load is None else opts.load.in_object(to_object, frame.center, opts.params),
             )
         )
     lap("faces")

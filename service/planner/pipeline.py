@@ -50,16 +50,8 @@ from service.planner.sequence import (
     segment_motions,
     segment_setup,
 )
-from service.planner.types import (
-    GraspPose,
-    GridCells,
-    PlanOptions,
-    PlanResult,
-    ScrewSegment,
-    SequenceGrasp,
-    SequencePlan,
-    Task,
-)
+from service.planner.task import ScrewSegment, Task
+from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult, SequenceGrasp, SequencePlan
 
 Array = NDArray[np.float64]
 

@@ -42,7 +42,8 @@ from screwmetric.geometry.se3 import invert, transform_points
 from service.planner.exact import scored_plans
 from service.planner.faces import FacePlan, PlanSetup, env_in_object
 from service.planner.scoring import PairScorer, SocpScorer
-from service.planner.types import GraspPose, PlanOptions, ScrewSegment, SegmentPlan
+from service.planner.task import ScrewSegment
+from service.planner.types import GraspPose, PlanOptions, SegmentPlan
 
 Array = NDArray[np.float64]
 
@@ -83,10 +84,11 @@ def segment_setup(setup: PlanSetup, segment: ScrewSegment, motion: Array, opts: 
     for fp in setup.faces:
         env_p, env_n = env_in_object(env, fp.to_object)
         rot_o = invert(fp.to_object)[:3, :3]  # R_O
-        gravity = rot_o.T @ motion[:3, :3].T @ rot_o @ np.asarray(opts.params.gravity)
-        params = None
-        if np.max(np.abs(gravity - np.asarray(opts.params.gravity))) > GRAVITY_TOLERANCE:
-            params = opts.params.with_updates(gravity=tuple(float(v) for v in gravity))
+        start = fp.task_params(opts.params)  # the plan's load, fixed to the object, moves with it
+        gravity = rot_o.T @ motion[:3, :3].T @ rot_o @ np.asarray(start.gravity)
+        params = fp.params
+        if np.max(np.abs(gravity - np.asarray(start.gravity))) > GRAVITY_TOLERANCE:
+            params = start.with_updates(gravity=tuple(float(v) for v in gravity))
         screw = transform_screw(fp.to_object, segment.screw)
         faces.append(replace(fp, screw=screw, env_points=env_p, env_normals=env_n, params=params))
     return replace(setup, faces=tuple(faces))

@@ -13,10 +13,10 @@ from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.obb import BoxMethod, OrientedBox
 from screwmetric.geometry.pivot import EnvContact
-from screwmetric.geometry.screw import Screw
 from screwmetric.socp.problem import MetricParams
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import PANDA, Gripper
+from service.planner.task import TaskLoad
 
 Array = NDArray[np.float64]
 Scorer = Literal["network", "socp"]
@@ -63,6 +63,8 @@ class PlanOptions:
         min_points: Smallest accepted cloud.
         seed: Seed of the ``random`` heuristic.
         params: SOCP parameters for ``scorer="socp"`` and for certificates.
+        load: The object's mass, centre of mass and task load (request frame), or ``None`` for the
+            design's 0.5 kg at the box centre and no load; each face pair takes it into its {O}.
     """
 
     up: tuple[float, float, float] = (0.0, 0.0, 1.0)
@@ -87,6 +89,7 @@ class PlanOptions:
     min_points: int = 50
     seed: int = 0
     params: MetricParams = field(default_factory=MetricParams)
+    load: TaskLoad | None = None
 
     def __post_init__(self) -> None:
         if not (0.0 < self.threshold <= 1.0):
@@ -232,27 +235,6 @@ class GraspPose:
     faces: int
     certificate: MetricResult | None = None
     eta: float | None = None
-
-
-@dataclass(frozen=True)
-class ScrewSegment:
-    """One segment of a task: a turn about a screw (a task is a sequence of them).
-
-    Attributes:
-        screw: The screw in the request frame as it is at the start of the task: a later
-            segment's screw is fixed to the object and moves with it through the earlier segments.
-        angle: The turn about ``screw``, radians (right-handed about ``screw.l``; may be negative).
-        env_contacts: Environment contacts during this segment, request frame, where they are at
-            the segment's start (the world's: a table edge does not move with the object).
-    """
-
-    screw: Screw
-    angle: float
-    env_contacts: tuple[EnvContact, ...] = ()
-
-
-#: What a plan is for: one task screw, or a sequence of segments.
-Task = Screw | tuple[ScrewSegment, ...]
 
 
 @dataclass(frozen=True)

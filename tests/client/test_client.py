@@ -452,3 +452,26 @@ def test_every_transport_answers_the_same_sequence(server):
         shapes.append([(g.first, g.last, g.region_cells, len(g.poses)) for g in seq.grasps])
         shapes[-1].append(tuple(s.scorer for s in seq.segments))
     assert shapes[0] == shapes[1] == shapes[2]
+
+
+def test_a_load_travels_on_every_transport(server):
+    """The same loaded plan (scored by the exact SOCP, saying why) over binary, JSON and gRPC."""
+    scene = box_scene(n=3000, seed=6, noise=0.001)
+    points = scene.points.astype(np.float32)
+    args = dict(
+        screw_axis=scene.screw.l,
+        screw_point=scene.edge_mid,
+        env_contacts=[(e.point, e.normal) for e in scene.env],
+        load={"mass": 0.9, "torque": -0.1 * np.asarray(scene.screw.l)},
+        max_poses=3,
+    )
+    with GraspClient(server.url) as binary, GraspClient(server.url, encoding="json") as as_json:
+        results = [binary.plan(points, **args), as_json.plan(points, **args)]
+    with GrpcGraspClient(server.grpc) as grpc_client:
+        results.append(grpc_client.plan(points, **args))
+    for r in results:
+        assert r.scorer == "socp" and r.scorer_reason is not None
+        assert "mass" in r.scorer_reason and "external_torque" in r.scorer_reason
+    for r in results[1:]:
+        for a, b in zip(results[0].poses, r.poses, strict=True):
+            np.testing.assert_allclose(a.matrix, b.matrix, atol=1e-6)

@@ -216,7 +216,7 @@ def test_plan_a_sequence_from_a_screws_file(real_clouds_dir, tmp_path):
     """``--screws FILE``: the in-process sequence plan's answer, and a refusal naming the field."""
     from screwmetric.geometry.screw import screw_from_axis_point
     from service.planner.pipeline import network_scorer, plan_sequence
-    from service.planner.types import ScrewSegment
+    from service.planner.task import ScrewSegment
 
     path = real_clouds_dir / "cheezit_cracker_box.ply"
     points = load_cloud(path).points

@@ -46,6 +46,7 @@ QUERY = [
     ("env_contact", "0.5,0.1,0,0,0,1"),
     ("gripper", '{"max_opening": 0.085}'),
     ("screws", '[{"axis": [0, 0, 1], "point": [0.5, 0.1, 0], "angle": 0.5}]'),
+    ("load", '{"mass": 1.2, "torque": [0, 0, -0.3]}'),
 ]
 
 
@@ -57,6 +58,7 @@ def test_every_plan_option_has_its_query_parameter():
         assert getattr(params, name) != getattr(defaults, name), name
     assert params.gripper.max_opening == 0.085
     assert params.screws is not None and params.screws[0].angle == 0.5
+    assert params.load is not None and params.load.mass == 1.2 and params.load.torque == [0, 0, -0.3]
 
 
 @pytest.mark.parametrize("client", [GraspClient, AsyncGraspClient])

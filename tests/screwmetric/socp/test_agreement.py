@@ -35,6 +35,8 @@ def test_paths_agree_with_random_parameters(rng):
             f_max=float(rng.uniform(5.0, 60.0)),
             mass=float(rng.uniform(0.0, 2.0)),
             com=tuple(rng.uniform(-0.02, 0.02, 3)),
+            external_force=tuple(rng.uniform(-3.0, 3.0, 3)),
+            external_torque=tuple(rng.uniform(-0.1, 0.1, 3)),
         )
         ref = solve_reference(s.instance, params)
         fast = solve_fast(s.instance, params)

@@ -128,3 +128,28 @@ def test_without_env_eta_depends_only_on_direction():
 def test_heavy_object_is_infeasible():
     # Friction 2 * mu * f_max = 18 N cannot hold 3 kg (29.4 N).
     assert solve_fast(grasp(0.0, 0.0, [1, 0, 0]), MetricParams(mass=3.0)).status == SolveStatus.INFEASIBLE
+
+
+@pytest.mark.parametrize("solve", [solve_fast, solve_reference])
+def test_a_resisting_torque_about_the_task_direction_costs_exactly_itself(solve):
+    # eta is a free variable of the moment balance: a load -tau_r l shifts it by tau_r and
+    # changes nothing else, so the worked example's 0.39285 N m becomes 0.39285 - 0.1.
+    loaded = solve(grasp(0.0, 0.0, [1, 0, 0]), MetricParams(external_torque=(-0.1, 0.0, 0.0)))
+    assert loaded.eta == pytest.approx(0.03 * (18.0 - 0.5 * 9.81) - 0.1, abs=1e-6)
+
+
+@pytest.mark.parametrize("solve", [solve_fast, solve_reference])
+def test_a_support_that_carries_the_weight_is_a_weightless_object(solve):
+    # F_ext = -M g at the centre of mass (no moment): the fingers hold nothing, eta = w mu f_max.
+    params = MetricParams(external_force=(0.0, 0.0, 0.5 * 9.81))
+    assert solve(grasp(0.0, 0.0, [1, 0, 0]), params).eta == pytest.approx(WIDTH * 0.3 * 30.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("solve", [solve_fast, solve_reference])
+def test_a_push_past_what_friction_holds_is_infeasible(solve):
+    # Along the grasp's tangent z the two fingers hold at most 2 mu f_max = 18 N in all: gravity's
+    # 4.905 N plus a 14 N push down is 18.905 N, more than they can.
+    params = MetricParams(external_force=(0.0, 0.0, -14.0))
+    assert solve(grasp(0.0, 0.0, [1, 0, 0]), params).status == SolveStatus.INFEASIBLE
+    lighter = MetricParams(external_force=(0.0, 0.0, -13.0))
+    assert solve(grasp(0.0, 0.0, [1, 0, 0]), lighter).status.is_feasible

@@ -21,7 +21,8 @@ from screwmetric.geometry.synthetic import sensor_scene
 from service.planner.faces import prepare
 from service.planner.pipeline import plan, plan_sequence
 from service.planner.sequence import grasp_runs, segment_motions, segment_setup
-from service.planner.types import PlanOptions, ScrewSegment
+from service.planner.task import ScrewSegment
+from service.planner.types import PlanOptions
 
 BOX = (0.16, 0.06, 0.21)
 

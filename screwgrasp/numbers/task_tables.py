@@ -1,0 +1,96 @@
+"""The executed tasks' and the sequences' generated tables (docs/harness.md, docs/planner.md).
+
+:data:`SEQUENCE_MEASUREMENTS` is the registry's entry for what a sequence of screws costs a plan
+(``bench/sequence_plan.py``); the renderers read only the numbers document they are given.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from screwgrasp.numbers.measurement import CommandRun, Measurement, markdown_table, percent, runs_of
+
+#: The paper's robot: successful trials per task (DESIGN.md section 10).
+PAPER_ROBOT = {"pivot": "13/16", "pour": "10/11", "screw": "5/15"}
+#: The command of the sequence-cost measurement.
+SEQUENCE_COMMAND = ".venv/bin/python bench/sequence_plan.py --points 20000 --runs 30 --json"
+
+
+def task_table(doc: Mapping[str, Any]) -> str:
+    """docs/harness.md's task-success table: ours and the baseline per task and seed, both seeds.
+
+    The ``tasks`` measurement's first two runs are the defaults (seeds 0 and 1); the next two,
+    when present, plan the same trials with ``--rerank 0`` (ours only).
+    """
+    runs = runs_of(doc, "tasks")
+    by_seed = [run.raw["summary"]["by_task"] for run in runs[:2]]
+    unranked = [run.raw["summary"]["by_task"] for run in runs[2:4]]
+    asks = {"pivot": "≥ 90 %", "pour": "≥ 95 %", "screw": "≥ 80 %"}
+    turn = {"pivot": "30°", "pour": "90°", "screw": "90°"}
+    head = ["task", "ours, seed 0", "baseline, seed 0", "ours, seed 1", "baseline, seed 1"]
+    head += ["both seeds, ours vs baseline"]
+    head += ["ours with `rerank=0`, both seeds"] if unranked else []
+    head += ["issue #10 asks", "paper (real Panda)"]
+    rows = []
+    for task, paper in PAPER_ROBOT.items():
+        cells = [f"{task} ({turn.get(task, '')})"]
+        for t in by_seed:
+            n = t[task]["executed"]
+            cells += [f"**{t[task]['ours_success']}/{n}**", f"{t[task]['baseline_success']}/{n}"]
+        ours, base, n = (sum(t[task][k] for t in by_seed) for k in ("ours_success", "baseline_success", "executed"))
+        cells.append(f"**{ours}/{n}** vs {base}/{n}")
+        if unranked:
+            plain, m = (sum(t[task][k] for t in unranked) for k in ("ours_success", "executed"))
+            cells.append(f"{plain}/{m}")
+        rows.append([*cells, asks.get(task, ""), paper])
+    errors = sum(t[task]["plan_errors"] for t in by_seed for task in t)
+    trials = sum(t[task]["trials"] for t in by_seed for task in t)
+    lines = markdown_table(head, ["---"] + ["---:"] * (len(head) - 1), rows)
+    return "\n".join([*lines, "", f"Plan errors: {errors} of {trials} trials (`make numbers`, docs/numbers.json)."])
+
+
+def study_table(doc: Mapping[str, Any]) -> str:
+    """docs/harness.md's FGE table of the 400-trial protocol: the network and both baselines, one run."""
+    overall = runs_of(doc, "study-400")[0].raw["report"]["overall"]
+    names = {
+        "network": "**screwgrasp (network `v2`, the default exact re-rank)**",
+        "random": "random ranking (mean of 1,000 draws per trial)",
+        "centre": "pose nearest the box centre",
+    }
+    rows = []
+    for key, label in names.items():
+        fge, at1 = overall["scores"][key]["fge"], overall["scores"][key]["fge_at_1"]
+        fractions = (percent(fge["fraction_ge_0_9"]), percent(at1["fraction_ge_0_9"]))
+        rows.append([label, f"{fge['median']:.3f}", fractions[0], f"{at1['median']:.3f}", fractions[1]])
+    head = ["ranking (same run)", "FGE median", "FGE ≥ 0.9", "FGE@1 median", "FGE@1 ≥ 0.9"]
+    return "\n".join(markdown_table(head, ["---"] + ["---:"] * 4, rows))
+
+
+def _sequence_line(runs: Sequence[CommandRun]) -> str:
+    cases = runs[0].raw["cases"]
+    return "; ".join(f"{name} {row['p50_ms']:.1f} ms" for name, row in cases.items())
+
+
+def sequence_cost(doc: Mapping[str, Any]) -> str:
+    """docs/planner.md's table: each case's p50, segments, regrasps and scorers, the single plan first."""
+    run = runs_of(doc, "sequence-cost")[0]
+    rows = [
+        [name, f"{row['p50_ms']:.1f}", str(row["segments"]), str(row["regrasps"]), " / ".join(row["scorers"])]
+        for name, row in run.raw["cases"].items()
+    ]
+    head = ["case", "p50 (ms)", "segments", "regrasps", "scorer per segment"]
+    return "\n".join([*markdown_table(head, ["---", "---:", "---:", "---:", "---"], rows), "", f"`{run.command}`."])
+
+
+#: The registry's entries of this module.
+SEQUENCE_MEASUREMENTS = (
+    Measurement(
+        "sequence-cost",
+        "sequences of screws: a plan's cost against the single-screw plan (20,000 points)",
+        (SEQUENCE_COMMAND,),
+        60,
+        _sequence_line,
+        row=False,
+    ),
+)
