@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.errors import InvalidPointsError, InvalidScrewError
+from screwmetric.errors import InvalidInputError, InvalidPointsError, InvalidScrewError
 from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.pivot import EnvContact
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
@@ -18,16 +18,19 @@ from screwmetric.geometry.se3 import pose_from_matrix, quaternions_from_rotation
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
 from service.planner.gripper import Gripper
-from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult
+from service.planner.task import ScrewSegment, Task, TaskLoad
+from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult, SequencePlan
 from service.schemas import (
     INCLUDE_PARTS,
     CloudIn,
     IncludePart,
+    LoadIn,
     MetricRequest,
     MetricResponse,
     PlanParams,
     PlanResponse,
     ScrewIn,
+    ScrewSegmentIn,
 )
 
 
@@ -54,6 +57,8 @@ def metric_request_to_domain(request: MetricRequest) -> tuple[GraspInstance, Met
         mass=request.mass,
         gravity=(request.gravity[0], request.gravity[1], request.gravity[2]),
         com=(request.com[0], request.com[1], request.com[2]),
+        external_force=(request.external_force[0], request.external_force[1], request.external_force[2]),
+        external_torque=(request.external_torque[0], request.external_torque[1], request.external_torque[2]),
     )
     return instance, params
 
@@ -89,9 +94,50 @@ def screw_to_domain(screw: ScrewIn) -> Screw:
     )
 
 
-def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
-    """The screw and planner options of a plan request (everything but the points)."""
-    screw = screw_to_domain(params.screw)
+def _env_contacts(contacts: Sequence[Any]) -> tuple[EnvContact, ...]:
+    return tuple(
+        EnvContact((e.point[0], e.point[1], e.point[2]), (e.normal[0], e.normal[1], e.normal[2])) for e in contacts
+    )
+
+
+def _segment_to_domain(segment: ScrewSegmentIn, index: int) -> ScrewSegment:
+    try:
+        screw = screw_to_domain(segment)
+    except InvalidScrewError as exc:
+        raise InvalidScrewError(f"screws[{index}]: {exc.message}", field="screws") from exc
+    return ScrewSegment(screw, float(segment.angle), _env_contacts(segment.env_contacts))
+
+
+def task_to_domain(params: PlanParams) -> Task:
+    """The request's task: its ``screw``, or its ``screws`` as segments (exactly one of them).
+
+    Raises:
+        InvalidScrewError: neither or both given, or a bad line.
+        InvalidInputError: ``screws`` empty.
+    """
+    if params.screws is not None and params.screw is not None:
+        raise InvalidScrewError("give the task as screw or as screws, not both", field="screws")
+    if params.screws is None:
+        return screw_to_domain(params.screw if params.screw is not None else ScrewIn())
+    if not params.screws:
+        raise InvalidInputError("screws must hold at least one segment", field="screws")
+    return tuple(_segment_to_domain(seg, i) for i, seg in enumerate(params.screws))
+
+
+def single_screw(task: Task) -> Screw:
+    """The task's one screw, for what plans one screw only (FGE trials).
+
+    Raises:
+        InvalidInputError: a sequence of screws (``field="screws"``).
+    """
+    if isinstance(task, Screw):
+        return task
+    raise InvalidInputError("this operation takes one task screw (screw), not a sequence (screws)", field="screws")
+
+
+def plan_params_to_domain(params: PlanParams) -> tuple[Task, PlanOptions]:
+    """The task and planner options of a plan request (everything but the points)."""
+    task = task_to_domain(params)
     options = PlanOptions(
         up=(params.up[0], params.up[1], params.up[2]),
         cloud_filter=params.cloud_filter,
@@ -108,12 +154,19 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Screw, PlanOptions]:
         heuristic=params.heuristic,
         certify=params.certify,
         rerank=params.rerank,
-        env_contacts=tuple(
-            EnvContact((e.point[0], e.point[1], e.point[2]), (e.normal[0], e.normal[1], e.normal[2]))
-            for e in params.env_contacts
-        ),
+        env_contacts=_env_contacts(params.env_contacts),
+        load=None if params.load is None else _load_to_domain(params.load),
     )
-    return screw, options
+    return task, options
+
+
+def _vec3(values: Sequence[float]) -> tuple[float, float, float]:
+    return (float(values[0]), float(values[1]), float(values[2]))
+
+
+def _load_to_domain(load: LoadIn) -> TaskLoad:
+    com, point = (None if v is None else _vec3(v) for v in (load.com, load.point))
+    return TaskLoad(float(load.mass), com, _vec3(load.force), point, _vec3(load.torque))
 
 
 #: Decimals of the geometry a plan response carries: 1 micrometre for lengths, 1e-6 for unit vectors,
@@ -270,6 +323,31 @@ def plan_result_to_body(
         "scorer_reason": result.scorer_reason,
         "model": result.model,
         "timing_ms": {stage: round(ms, 3) for stage, ms in result.timing_ms.items()},
+        "sequence": None if result.sequence is None else _sequence_to_body(result.sequence),
+    }
+
+
+def _sequence_to_body(sequence: SequencePlan) -> dict[str, Any]:
+    segments = [
+        {"index": s.index, "object_pose": _frame(s.object_pose), "scorer": s.scorer}
+        | {"scorer_reason": s.scorer_reason, "region_cells": s.region_cells}
+        for s in sequence.segments
+    ]
+    return {
+        "segments": segments,
+        "grasps": [
+            {
+                "first": g.first,
+                "last": g.last,
+                "object_pose": _frame(g.object_pose),
+                "set_down_pose": None if g.set_down_pose is None else _frame(g.set_down_pose),
+                "region_cells": g.region_cells,
+                "poses": _poses_to_body(g.poses),
+            }
+            for g in sequence.grasps
+        ],
+        "single_grasp": sequence.single_grasp,
+        "regrasps": sequence.regrasps,
     }
 
 

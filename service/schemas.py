@@ -46,6 +46,14 @@ class MetricRequest(WireModel):
     mass: float = Field(_DEFAULTS.mass, ge=0, description="Object mass, kg.")
     gravity: Vec3 = Field(default_factory=lambda: list(_DEFAULTS.gravity), description="Gravity in {O}, m/s^2.")
     com: Vec3 = Field(default_factory=lambda: list(_DEFAULTS.com), description="Centre of mass in {O}, metres.")
+    external_force: Vec3 = Field(
+        default_factory=lambda: list(_DEFAULTS.external_force),
+        description="Task load: the force the world applies to the object, N, in {O}.",
+    )
+    external_torque: Vec3 = Field(
+        default_factory=lambda: list(_DEFAULTS.external_torque),
+        description="The load's moment about {O}'s origin, N m (e.g. -tau_r l for a resisting screw).",
+    )
     solver: Literal["fast", "reference"] = Field("fast", description="Fast conic path or the cvxpy reference.")
 
 
@@ -104,6 +112,26 @@ class ScrewIn(WireModel):
     m: Vec3 | None = Field(None, description="Moment p x l, metres (with l).")
 
 
+class ScrewSegmentIn(ScrewIn):
+    """One segment of a sequence: a screw, the turn about it, and its environment contacts."""
+
+    angle: float = Field(description="Turn about the screw, radians (right-hand rule about its direction).")
+    env_contacts: list[EnvContactIn] = Field(
+        default_factory=list,
+        description="Environment contacts during this segment, request frame, where they are at its start.",
+    )
+
+
+class LoadIn(WireModel):
+    """The object's mass and centre of mass, and a task load the world applies, request frame."""
+
+    mass: float = Field(_DEFAULTS.mass, ge=0, description="Object mass, kg.")
+    com: Vec3 | None = Field(None, description="Centre of mass, metres (default: the box centre).")
+    force: Vec3 = Field(default_factory=lambda: [0.0] * 3, description="Force on the object in the task, N.")
+    point: Vec3 | None = Field(None, description="Where the force acts, metres (default: the centre of mass).")
+    torque: Vec3 = Field(default_factory=lambda: [0.0] * 3, description="A pure torque (e.g. -tau_r l), N m.")
+
+
 class GripperIn(WireModel):
     """A parallel-jaw gripper; every field defaults to the Franka Panda hand."""
 
@@ -130,7 +158,12 @@ class PlanParams(WireModel):
     """Plan parameters (everything of a plan request but the points)."""
 
     frame_id: str = Field("base", description="Name of the request frame; poses are returned in it.")
-    screw: ScrewIn
+    screw: ScrewIn | None = Field(None, description="The task screw (one segment); give it or screws.")
+    screws: list[ScrewSegmentIn] | None = Field(
+        None,
+        description="A task as a sequence of screw motions, each screw in the request frame as it is at the start "
+        "(it moves with the object through the earlier segments); give it or screw.",
+    )
     up: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 1.0], description="Up in the request frame.")
     cloud_filter: Literal["robust", "none"] = Field(
         "robust",
@@ -167,6 +200,11 @@ class PlanParams(WireModel):
     )
     env_contacts: list[EnvContactIn] = Field(default_factory=list, description="Environment contacts, request frame.")
     gripper: GripperIn = Field(default_factory=GripperIn)
+    load: LoadIn | None = Field(
+        None,
+        description="The object's mass, centre of mass and task load (default: 0.5 kg at the box centre, no load); "
+        "a plan with one is scored by the exact SOCP.",
+    )
 
 
 def plan_option_names(kind: Literal["scalar", "vector", "list"]) -> frozenset[str]:
@@ -291,6 +329,38 @@ class CloudReportOut(WireModel):
     support_plane: SupportPlaneOut | None = Field(description="The support plane removed, if any.")
 
 
+class SegmentOut(WireModel):
+    """How one segment of a sequence scored the grid."""
+
+    index: int
+    object_pose: PoseFrameOut = Field(description="T_request,O at the segment's start (moved by the earlier ones).")
+    scorer: str
+    scorer_reason: str | None = None
+    region_cells: int = Field(description="Occupied cells in the segment's region.")
+
+
+class SequenceGraspOut(WireModel):
+    """One grasp of a sequence's plan: it serves segments first..last (inclusive)."""
+
+    first: int
+    last: int
+    object_pose: PoseFrameOut = Field(description="T_request,O where the grasp is taken.")
+    set_down_pose: PoseFrameOut | None = Field(
+        None, description="T_request,O where the object is set down for the next grasp (null for the last)."
+    )
+    region_cells: int = Field(description="Occupied cells in every region of its segments.")
+    poses: list[PoseOut] = Field(description="Ranked poses, request frame, at object_pose.")
+
+
+class SequenceOut(WireModel):
+    """The plan of a sequence of screws: each segment, and the fewest grasps that serve them in order."""
+
+    segments: list[SegmentOut]
+    grasps: list[SequenceGraspOut]
+    single_grasp: bool = Field(description="One grasp serves every segment.")
+    regrasps: int = Field(description="Grasps after the first (len(grasps) - 1).")
+
+
 class PlanResponse(WireModel):
     """``POST /v1/plan`` response and ``screwgrasp plan --json`` output (DESIGN.md section 8)."""
 
@@ -317,6 +387,9 @@ class PlanResponse(WireModel):
     )
     model: str
     timing_ms: dict[str, float]
+    sequence: SequenceOut | None = Field(
+        None, description="With screws: the sequence's plan (region and poses above are its first grasp's)."
+    )
 
 
 class CloudIn(WireModel):

@@ -50,9 +50,12 @@ def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
 
     ``options`` are :meth:`GraspClient.plan`'s keyword arguments: ``screw_axis`` / ``screw_point``
     (or ``screw_l`` / ``screw_m``) become ``screw``, ``env_contacts`` pairs ``(point, normal)``
-    become objects, and options left ``None`` are left out (the service's defaults apply).
+    become objects, ``screws`` (a sequence: mappings of ``axis`` + ``point`` or ``l`` + ``m``,
+    ``angle`` and optional ``env_contacts`` pairs) becomes the segments, and options left
+    ``None`` are left out (the service's defaults apply).
     """
     options = dict(options)
+    segments = options.pop("screws", None)
     screw: dict[str, list[float]] = {}
     for key in ("axis", "point", "l", "m"):
         value = options.pop(f"screw_{key}", None)
@@ -65,19 +68,41 @@ def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
     for key in _VECTOR_OPTIONS:
         if options.get(key) is not None:
             options[key] = _vec(options[key], 3, key)
-    if options.get("gripper") is not None:
-        options["gripper"] = dict(options["gripper"])
+    for key in ("gripper", "load"):  # JSON objects; vectors (lists, tuples, arrays) as lists of floats
+        if options.get(key) is not None:
+            options[key] = {
+                k: v if v is None or isinstance(v, str | bool | int | float) else [float(x) for x in v]
+                for k, v in options[key].items()
+            }
     if options.get("include") is not None:
         options["include"] = [str(part) for part in options["include"]]
-    return {"screw": screw, "env_contacts": env, **{k: v for k, v in options.items() if v is not None}}
+    task: dict[str, Any] = {"screw": screw} if screw or segments is None else {}
+    if segments is not None:
+        task["screws"] = [_segment(seg, i) for i, seg in enumerate(segments)]
+    return {**task, "env_contacts": env, **{k: v for k, v in options.items() if v is not None}}
+
+
+def _segment(segment: Mapping[str, Any], index: int) -> dict[str, Any]:
+    """One ``screws`` entry as the wire has it (its screw, ``angle`` in radians, its contacts)."""
+    name = f"screws[{index}]"
+    out: dict[str, Any] = {k: _vec(segment[k], 3, f"{name}.{k}") for k in ("axis", "point", "l", "m") if k in segment}
+    out["angle"] = float(segment["angle"])
+    out["env_contacts"] = [
+        {"point": _vec(p, 3, f"{name}.env_contacts"), "normal": _vec(n, 3, f"{name}.env_contacts")}
+        for p, n in segment.get("env_contacts", ())
+    ]
+    return out
 
 
 def plan_query(fields: dict[str, Any]) -> list[tuple[str, str]]:
     """The query parameters of a binary or ``.npy`` plan request carrying ``fields`` (:func:`plan_fields`)."""
-    params: list[tuple[str, str]] = [(f"screw_{k}", ",".join(map(repr, v))) for k, v in fields["screw"].items()]
+    params = [(f"screw_{k}", ",".join(map(repr, v))) for k, v in fields.get("screw", {}).items()]
     params += [("env_contact", ",".join(map(repr, e["point"] + e["normal"]))) for e in fields["env_contacts"]]
     for key, value in fields.items():
         if key in ("screw", "env_contacts"):
+            continue
+        if key == "screws":  # the segments: a JSON list
+            params.append((key, pydantic_core.to_json(value).decode()))
             continue
         if key in _VECTOR_OPTIONS:
             params.append((key, ",".join(map(repr, value))))
@@ -244,8 +269,14 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         bbox_method: str | None = None,
         include: Sequence[str] | None = None,
         gripper: Mapping[str, Any] | None = None,
+        screws: Sequence[Mapping[str, Any]] | None = None,
+        load: Mapping[str, Any] | None = None,
     ) -> PlanResult:
         """Plan grasps of one object's cloud (N, 3) for a task screw (axis + point, or l + m).
+
+        ``screws`` gives a sequence instead: ``[{"axis", "point", "angle", "env_contacts"?}, ...]``
+        (screws as at the start, moving with the object; radians); :attr:`PlanResult.sequence`
+        then holds the segments and their grasps, and ``poses`` are the first grasp's.
 
         ``cloud_filter`` (``robust`` or ``none``) and ``segment`` (``none``, or ``auto`` for a scene
         crop, with ``object_hint`` a point near the wanted object, shape (3,), metres) say how the
@@ -254,6 +285,8 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         ``rerank``: how many of the network's best cells the service solves by the exact SOCP and
         tries first (each pose of them carries :attr:`Pose.eta`); ``None`` leaves the service's
         default (32), ``0`` keeps the network's order alone.
+        ``load``: the object's ``mass`` (kg), ``com``, and a task load, ``force`` (N) at ``point``
+        and ``torque`` (N m), request frame; scored by the exact SOCP (``scorer_reason`` says so).
         ``include`` names the heavy parts of the answer to add (it is lean by default): ``grid``
         (every cell), ``region_points`` (:attr:`PlanResult.region_indices` and
         :attr:`PlanResult.region_scores`), ``point_scores`` (:attr:`PlanResult.point_scores`).
