@@ -7,7 +7,8 @@ lift, then the task as a screw motion: the TCP follows ``T(t) = exp([S] angle t)
 the (lifted) task screw, by IK waypoints every 3 degrees. Success (DESIGN.md section 10's robot
 trials, stated here as numbers):
 
-* the object turned about the task axis by at least :data:`SUCCESS_FRACTION` of the commanded angle;
+* the object turned about the task axis by at least :data:`SUCCESS_FRACTION` of the commanded angle
+  (in its sense: a negative turn for a negative command);
 * it was not dropped (both fingers still touch it at the end);
 * it slipped in the hand less than :data:`SLIP_POSITION_BOUND` and :data:`SLIP_ANGLE_BOUND`
   (the change of ``T_TCP,object`` from the moment the hand closed to the end).
@@ -41,6 +42,8 @@ SLIP_POSITION_BOUND = 0.02
 SLIP_ANGLE_BOUND = math.radians(15.0)
 #: Force limit of each finger when closing, newtons (the Panda hand holds 70 N continuously).
 GRASP_FORCE = 40.0
+#: Region threshold of the second plan when no pose of the default region (0.7) is feasible.
+WIDE_THRESHOLD = 0.3
 #: Degrees between the IK waypoints of a task motion.
 WAYPOINT_DEG = 3.0
 
@@ -77,7 +80,7 @@ class Outcome:
 
 
 def _task_poses(start: Matrix, task: Task) -> list[Matrix]:
-    steps = max(2, math.ceil(math.degrees(task.angle) / WAYPOINT_DEG))
+    steps = max(2, math.ceil(abs(math.degrees(task.angle)) / WAYPOINT_DEG))  # either sense of turn
     return screw_motion_poses(start, task.axis, task.lifted_point(), task.angle, steps=steps)
 
 
@@ -236,6 +239,29 @@ def execute_task(
     return _measured(scene, robot, task, held, R_start, "done", "", body)
 
 
+def execute_segment(scene: Scene, robot: PandaRobot, task: Task) -> Outcome:
+    """Run one more segment of a sequence with the object already in the hand: lift, then turn.
+
+    The slip is measured from the segment's start (the hand closed on an earlier segment).
+
+    Returns:
+        The segment's outcome (stage ``task`` when the arm could not follow the turn).
+    """
+    body = scene.require_object()
+    R_start = scene.object_pose()[:3, :3]
+    held = _in_hand(robot, scene)
+    try:
+        if task.lift > 0:
+            lifted = robot.tcp_pose()
+            lifted[2, 3] += task.lift
+            robot.move_linear(lifted, max_velocity=0.3)
+        robot.follow_poses(_task_poses(robot.tcp_pose(), task)[1:], max_velocity=0.4)
+    except UnreachablePoseError as exc:
+        return _measured(scene, robot, task, held, R_start, "task", exc.message, body)
+    robot.hold(60)
+    return _measured(scene, robot, task, held, R_start, "done", "", body)
+
+
 def _measured(
     scene: Scene, robot: PandaRobot, task: Task, held: Matrix, R_start: Matrix, stage: str, reason: str, body: int
 ) -> Outcome:
@@ -248,7 +274,7 @@ def _measured(
     slip_deg = math.degrees(rotation_angle(held[:3, :3], now[:3, :3]))
     ok = (
         stage == "done"
-        and turned >= SUCCESS_FRACTION * commanded
+        and turned * math.copysign(1.0, commanded) >= SUCCESS_FRACTION * abs(commanded)
         and not dropped
         and slip_mm < SLIP_POSITION_BOUND * 1000.0
         and slip_deg < math.degrees(SLIP_ANGLE_BOUND)
@@ -256,7 +282,7 @@ def _measured(
     if not reason:
         if dropped:
             reason = "dropped"
-        elif turned < SUCCESS_FRACTION * commanded:
+        elif turned * math.copysign(1.0, commanded) < SUCCESS_FRACTION * abs(commanded):
             reason = f"turned {turned:.1f} of {commanded:.0f} degrees"
         elif not ok:
             reason = f"slipped {slip_mm:.1f} mm / {slip_deg:.1f} degrees in the hand"

@@ -44,7 +44,7 @@ from screwgrasp_client.trials import make_trial, write_trial
 from screwmetric.geometry.obb import OrientedBox
 from sim_harness.camera import CameraConfig
 from sim_harness.capture import PartialCloud, capture_object_cloud
-from sim_harness.execute import Outcome, execute_task, first_feasible
+from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_task, first_feasible
 from sim_harness.ground_truth import true_object_box
 from sim_harness.objects import CATALOGUE, ObjectSpec
 from sim_harness.panda import MAX_OPENING
@@ -52,6 +52,8 @@ from sim_harness.recording import StudyRecording
 from sim_harness.robot import PandaRobot
 from sim_harness.scene import DEFAULT_OBJECT_XY, Scene
 from sim_harness.sensor import sensor_model
+from sim_harness.sequences import SEQUENCE_TASKS, sequence_trial
+from sim_harness.sequences import eligible as sequence_eligible
 from sim_harness.summary import StudySummary, TrialRecord, progress_line, summarise, to_markdown
 from sim_harness.tasks import Task, make_task
 
@@ -70,8 +72,6 @@ __all__ = [
 ]
 
 EXECUTED_TASKS = ("pivot", "pour", "screw")
-#: Region threshold of the second plan when no pose of the default region (0.7) is feasible.
-WIDE_THRESHOLD = 0.3
 
 
 class PlanClient(Protocol):
@@ -87,8 +87,10 @@ class PlanClient(Protocol):
         max_poses: int | None = None,
         threshold: float | None = None,
         include: Sequence[str] | None = None,
+        rerank: int | None = None,
+        screws: Any = None,
     ) -> PlanResult:
-        """Plan grasps of a cloud for a task screw."""
+        """Plan grasps of a cloud for a task screw (or a sequence: ``screws``)."""
         ...
 
 
@@ -355,6 +357,10 @@ class Study:
                     rec = self._trial(scene, robot, spec, cloud, task, f"{spec.name}-{name}-{cfg.seed}-{i:02d}", True)
                     records.append(rec)
                     self.progress(progress_line(rec))
+            for name in (t for t in SEQUENCE_TASKS if t in cfg.tasks):
+                pool = [o for o in study_objects() if sequence_eligible(o, name)]
+                for i in range(cfg.task_trials):
+                    records.append(sequence_trial(self, scene, robot, pool[i % len(pool)], name, i))
             renderer = scene.renderer
         summary = summarise(records, time.perf_counter() - start, renderer, cfg.sensor)
         self.out.mkdir(parents=True, exist_ok=True)

@@ -92,7 +92,15 @@ def sim_run(
             progress=None if as_json else (lambda line: typer.echo(line, err=True)),
         )
     if as_json:
-        print_json({"summary": run.summary.to_dict(), "fge": run.fge, "report": run.report, "wall_s": run.wall_s})
+        print_json(
+            {
+                "summary": run.summary.to_dict(),
+                "fge": run.fge,
+                "report": run.report,
+                "wall_s": run.wall_s,
+                "out": run.out,
+            }
+        )
         return
     _echo_result(run)
 

@@ -19,7 +19,7 @@ from models.names import DEFAULT_MODEL
 from screwgrasp.numbers.exact_tables import rerank_table
 from screwgrasp.numbers.measurement import markdown_table as _table
 from screwgrasp.numbers.measurement import percent, runs_of, span
-from screwgrasp.numbers.task_tables import sequence_cost, study_table, task_table
+from screwgrasp.numbers.task_tables import sequence_cost, sequence_tasks_table, study_table, task_table
 
 Renderer = Callable[[Mapping[str, Any]], str]
 #: The shipped weights' directory (one folder per model, each with its ``card.json``).
@@ -313,7 +313,11 @@ def _datagen_short(doc: Mapping[str, Any]) -> str:
 
 #: The regions of the docs that ``render`` rewrites too, by file (relative to the repository).
 DOC_REGIONS: dict[str, dict[str, Renderer]] = {
-    "docs/harness.md": {"tasks-table": task_table, "study-400-table": study_table},
+    "docs/harness.md": {
+        "tasks-table": task_table,
+        "study-400-table": study_table,
+        "sequence-tasks-table": sequence_tasks_table,
+    },
     "docs/planner.md": {
         "plan-2k": _plan_size("plan-sizes", 0),
         "plan-20k": _plan_size("plan", 0, bold=True),

@@ -6,10 +6,13 @@
 
 from __future__ import annotations
 
+import json
+from collections import Counter
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
-from screwgrasp.numbers.measurement import CommandRun, Measurement, markdown_table, percent, runs_of
+from screwgrasp.numbers.measurement import CommandRun, Measurement, markdown_table, percent, read_study, runs_of
 
 #: The paper's robot: successful trials per task (DESIGN.md section 10).
 PAPER_ROBOT = {"pivot": "13/16", "pour": "10/11", "screw": "5/15"}
@@ -83,8 +86,73 @@ def sequence_cost(doc: Mapping[str, Any]) -> str:
     return "\n".join([*markdown_table(head, ["---", "---:", "---:", "---:", "---"], rows), "", f"`{run.command}`."])
 
 
+#: The sequence tasks of issue #14, as ``sim run --tasks`` names them.
+SEQUENCE_TASKS = ("pivot_pour", "pour_return", "tumble")
+
+
+def _sequence_study(seed: int) -> str:
+    return (
+        f"screwgrasp sim run --sensor d415 --objects 0 --screws 0 --tasks {','.join(SEQUENCE_TASKS)} "
+        f"--task-trials 20 --seed {seed} --no-baseline --no-evaluate --out out/numbers/sequences-{seed} --json"
+    )
+
+
+def read_sequence_study(stdout: str, cwd: Path) -> Any:
+    """``sim run --json`` of sequence tasks, with each task's regrasps from ``OUT/sequences/*.json``.
+
+    Adds ``regrasps``: per task, ``planned`` and ``executed`` (``{count: trials}``).
+    """
+    doc = read_study(stdout, cwd)
+    folder = cwd / doc["out"]
+    regrasps: dict[str, dict[str, Counter[str]]] = {}
+    for path in sorted((folder / "sequences").glob("*.json")):
+        trial = json.loads(path.read_text())
+        counts = regrasps.setdefault(trial["task"], {"planned": Counter(), "executed": Counter()})
+        counts["planned"][str(trial["outcome"]["regrasps_planned"])] += 1
+        counts["executed"][str(trial["outcome"]["regrasps"])] += 1
+    doc["regrasps"] = {task: {k: dict(v) for k, v in c.items()} for task, c in regrasps.items()}
+    return doc
+
+
+def _sequence_tasks_line(runs: Sequence[CommandRun]) -> str:
+    parts = []
+    for task in SEQUENCE_TASKS:
+        wins = " and ".join(f"{r.raw['summary']['by_task'][task]['ours_success']}/20" for r in runs)
+        parts.append(f"{task} {wins}")
+    return "; ".join(parts) + " (seeds 0 and 1; issue #14 asks ≥ 85 % each, 17/20)"
+
+
+def sequence_tasks_table(doc: Mapping[str, Any]) -> str:
+    """docs/harness.md's table: per sequence task and seed, successes and the regrasps planned and made."""
+    runs = runs_of(doc, "sequence-tasks")
+    head = ["task", "seed", "success", "regrasps planned (trials)", "regrasps made, successful or not (trials)"]
+    rows = []
+    for task in SEQUENCE_TASKS:
+        for seed, run in enumerate(runs):
+            row = run.raw["summary"]["by_task"][task]
+            counts = run.raw["regrasps"].get(task, {})
+
+            def shown(kind: str, counts: dict[str, Any] = counts) -> str:
+                return ", ".join(f"{k}: {v}" for k, v in sorted(counts.get(kind, {}).items()))
+
+            rows.append(
+                [task, str(seed), f"**{row['ours_success']}/{row['executed']}**", shown("planned"), shown("executed")]
+            )
+    cmds = ", ".join(f"`{r.command}`" for r in runs)
+    return "\n".join([*markdown_table(head, ["---", "---:", "---:", "---", "---"], rows), "", cmds + "."])
+
+
 #: The registry's entries of this module.
 SEQUENCE_MEASUREMENTS = (
+    Measurement(
+        "sequence-tasks",
+        "sequence tasks with the D415 sensor, executed with regrasps (20 each, seeds 0 and 1)",
+        tuple(_sequence_study(seed) for seed in (0, 1)),
+        500,
+        _sequence_tasks_line,
+        read=read_sequence_study,
+        fresh=("out/numbers/sequences-0", "out/numbers/sequences-1"),
+    ),
     Measurement(
         "sequence-cost",
         "sequences of screws: a plan's cost against the single-screw plan (20,000 points)",

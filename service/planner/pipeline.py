@@ -162,18 +162,23 @@ def plan_sequence(
         score_segment(segment_setup(setup, seg, motion, opts), scorer, opts, clock.lap)
         for seg, motion in zip(segments, motions, strict=False)
     ]
-    runs = grasp_runs([s.region for s in scored])
-    run_plans = [
-        (scored[a].plans, scored[a].cut) if a == b else (joint_plans(scored, a, b), opts.threshold) for a, b in runs
-    ]
-    later = [tuple(rank_poses(plans, cut, opts, setup.cloud.noise)) for plans, cut in run_plans[1:]]
+    found: dict[tuple[int, int], tuple[list[FacePlan], float, list[GraspPose]]] = {}
+
+    def run_poses(a: int, b: int) -> tuple[list[FacePlan], float, list[GraspPose]]:
+        if (a, b) not in found:
+            plans, cut = (scored[a].plans, scored[a].cut) if a == b else (joint_plans(scored, a, b), opts.threshold)
+            found[a, b] = (plans, cut, rank_poses(plans, cut, opts, setup.cloud.noise))
+        return found[a, b]
+
+    runs = grasp_runs([s.region for s in scored], lambda a, b: bool(run_poses(a, b)[2]))
     clock.lap("sequence")
+    plans, cut, poses = run_poses(*runs[0])
     first = scored[0]
-    result = _result(setup, run_plans[0][0], run_plans[0][1], first.scorer, first.scorer_reason, opts, clock)
+    result = _result(setup, plans, cut, first.scorer, first.scorer_reason, opts, clock, poses)
     frame = result.object_frame
     grasps = []
     for n, (a, b) in enumerate(runs):
-        poses = result.poses if n == 0 else later[n - 1]
+        poses = list(result.poses) if n == 0 else run_poses(a, b)[2]
         common = np.logical_and.reduce([np.concatenate([r.ravel() for r in scored[i].region]) for i in range(a, b + 1)])
         grasps.append(
             SequenceGrasp(
@@ -238,8 +243,12 @@ def _result(
     scorer_reason: str | None,
     opts: PlanOptions,
     clock: _Clock,
+    ranked: list[GraspPose] | None = None,
 ) -> PlanResult:
-    """Steps 3-5 on scored face pairs: the region at ``cut``, the ranked poses, the certificates."""
+    """Steps 3-5 on scored face pairs: the region at ``cut``, the ranked poses, the certificates.
+
+    ``ranked``: the poses when the caller has ranked them already (a sequence's first grasp).
+    """
     kept_scores = np.full(setup.points.shape[0], -np.inf)
     for fp in face_plans:
         kept_scores = np.maximum(kept_scores, fp.scores[fp.point_cells[:, 0], fp.point_cells[:, 1]])
@@ -250,7 +259,7 @@ def _result(
     centroid = np.asarray(in_region @ setup.points, dtype=np.float64) / max(1, int(np.count_nonzero(in_region)))
     clock.lap("region")
 
-    poses = rank_poses(face_plans, cut, opts, setup.cloud.noise)
+    poses = rank_poses(face_plans, cut, opts, setup.cloud.noise) if ranked is None else ranked
     clock.lap("poses")
 
     if opts.certify and poses:

@@ -24,7 +24,8 @@ segments ``a..b`` can be served by one grasp when their regions share a cell; it
 grasps come from extending each run as far as its regions keep a common cell: a run that
 cannot be extended by one segment cannot be by more (a sub-run of a servable run is servable), so
 the greedy cut is optimal for splitting a sequence into consecutive runs. A run of one segment
-is that segment's plan as it stands (its scores, exact re-rank and poses).
+is that segment's plan as it stands (its scores, exact re-rank and poses). A run of several whose
+common cells give no pose (the hand collides or cannot reach there) is shortened from its end.
 """
 
 from __future__ import annotations
@@ -131,11 +132,15 @@ def score_segment(setup: PlanSetup, scorer: PairScorer, opts: PlanOptions, lap: 
     return ScoredSegment(plans, relative, region, opts.threshold * best, used, reason)
 
 
-def grasp_runs(regions: Sequence[Sequence[NDArray[np.bool_]]]) -> list[tuple[int, int]]:
+def grasp_runs(
+    regions: Sequence[Sequence[NDArray[np.bool_]]], has_pose: Callable[[int, int], bool] = lambda a, b: True
+) -> list[tuple[int, int]]:
     """The fewest runs of consecutive segments whose regions share a cell (module docstring).
 
     Args:
         regions: Per segment, per face pair, the region's cells (boolean masks of one shape per pair).
+        has_pose: Whether the run ``(first, last)`` yields a pose (the hand reaches a common cell
+            without colliding); a run of several segments that does not is shortened from its end.
 
     Returns:
         ``(first, last)`` per run, inclusive, in order. A segment whose region is empty is a run
@@ -151,6 +156,8 @@ def grasp_runs(regions: Sequence[Sequence[NDArray[np.bool_]]]) -> list[tuple[int
             if not any(j.any() for j in joined):
                 break
             common, last = joined, last + 1
+        while last > first and not has_pose(first, last):
+            last -= 1
         runs.append((first, last))
         first = last + 1
     return runs

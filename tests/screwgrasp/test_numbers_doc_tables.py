@@ -243,3 +243,30 @@ def test_the_rerank_table_from_hand_written_runs():
     # k = 16 (i = 3): can 0.8, duck 0.9, box 1.0: all three served
     assert rows[3] == "| 16 | 80.0 % | 0.930 | 3 of 3 | can 80 %, duck 90 %, box 100 % | 4.00 | 12.0 |"
     assert "10 of 40" in table
+
+
+def test_the_sequence_tasks_table_from_hand_written_runs():
+    def run(seed, wins, planned):
+        by_task = {
+            t: {"ours_success": w, "executed": 20}
+            for t, w in zip(("pivot_pour", "pour_return", "tumble"), wins, strict=True)
+        }
+        regrasps = {
+            t: {"planned": p, "executed": p}
+            for t, p in zip(("pivot_pour", "pour_return", "tumble"), planned, strict=True)
+        }
+        raw = {"summary": {"by_task": by_task}, "regrasps": regrasps}
+        return CommandRun(f"screwgrasp sim run --seed {seed}", 60.0, raw)
+
+    doc = _doc(
+        **{
+            "sequence-tasks": [
+                run(0, (18, 17, 20), ({"1": 20}, {"0": 19, "1": 1}, {"1": 20})),
+                run(1, (19, 16, 20), ({"1": 20}, {"0": 20}, {"1": 18, "0": 2})),
+            ]
+        }
+    )
+    table = DOC_REGIONS["docs/harness.md"]["sequence-tasks-table"](doc)
+    assert "| pivot_pour | 0 | **18/20** | 1: 20 | 1: 20 |" in table
+    assert "| pour_return | 0 | **17/20** | 0: 19, 1: 1 | 0: 19, 1: 1 |" in table
+    assert "| tumble | 1 | **20/20** | 0: 2, 1: 18 | 0: 2, 1: 18 |" in table

@@ -173,3 +173,11 @@ def test_bad_sequences_are_refused():
     with pytest.raises(InvalidInputError) as info:
         plan_sequence(scene.points, [ScrewSegment(scene.truth.screw, 0.3)], PlanOptions(env_contacts=scene.truth.env))
     assert info.value.field == "env_contacts"
+
+
+def test_a_run_without_a_pose_is_shortened_from_its_end():
+    regions = [[np.ones((2, 3), dtype=bool)] for _ in range(4)]  # one grasp could serve all four
+    assert grasp_runs(regions) == [(0, 3)]
+    no_long = {(0, 3), (0, 2)}  # the hand reaches no common cell of these runs
+    assert grasp_runs(regions, lambda a, b: (a, b) not in no_long) == [(0, 1), (2, 3)]
+    assert grasp_runs(regions, lambda a, b: a == b) == [(0, 0), (1, 1), (2, 2), (3, 3)]
