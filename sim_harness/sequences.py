@@ -23,6 +23,7 @@ trial succeeds when every segment does (each by :mod:`sim_harness.execute`'s cri
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import time
@@ -115,17 +116,23 @@ def planned_screws(segments: list[Task]) -> list[dict[str, Any]]:
     return out
 
 
-def _release(scene: Scene, robot: PandaRobot, lifted: float) -> None:
-    """Lower the object by ``lifted``, open the hand, back off and let the object settle."""
-    pose = robot.tcp_pose()
+def _release(robot: PandaRobot, lifted: float) -> None:
+    """Lower the object by ``lifted``, open the hand, back off and let the object settle.
+
+    Where the arm cannot lower it in a straight line, the hand opens where it is (the object drops
+    at most the run's lifts); where it cannot back off, it stays open there until the next
+    capture moves it away.
+    """
     if lifted > 0:
-        down = pose.copy()
+        down = robot.tcp_pose()
         down[2, 3] -= lifted
-        robot.move_linear(down, max_velocity=0.2)
+        with contextlib.suppress(UnreachablePoseError):
+            robot.move_linear(down, max_velocity=0.2)
     robot.open_gripper(MAX_OPENING)
     back = robot.tcp_pose()
     back[:3, 3] -= RETREAT * back[:3, 2]
-    robot.move_linear(back, max_velocity=0.3)
+    with contextlib.suppress(UnreachablePoseError):
+        robot.move_linear(back, max_velocity=0.3)
     robot.hold(SETTLE_STEPS)
 
 
@@ -192,10 +199,7 @@ def run_sequence(
             return _failed(outcomes, outcome.stage, outcome.reason, first_plan, regrasps), first_plan
         done += len(run)
         if done < len(segments):  # set it down, look again, plan the rest on the box it now has
-            try:
-                _release(scene, robot, lifted)
-            except UnreachablePoseError as exc:
-                return _failed(outcomes, "regrasp", f"setting it down: {exc.message}", first_plan, regrasps), first_plan
+            _release(robot, lifted)
             robot.reset_home()
             segments = segments[:done] + sequence_segments(name, capture())[done:]
             regrasps += 1
