@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 from screwgrasp_client import GraspServiceError, PlanResult
 
+from screwmetric.errors import ScrewGraspError
 from screwmetric.geometry.obb import OrientedBox
 from screwmetric.geometry.screw import screw_transform
 from sim_harness.capture import capture_object_cloud
@@ -201,7 +202,13 @@ def run_sequence(
         if done < len(segments):  # set it down, look again, plan the rest on the box it now has
             _release(robot, lifted)
             robot.reset_home()
-            segments = segments[:done] + sequence_segments(name, capture())[done:]
+            try:  # the released object may have rolled out of the cameras' reach, or off the table
+                box = capture()
+            except ScrewGraspError as exc:
+                return _failed(
+                    outcomes, "regrasp", f"capturing it again: {exc.message}", first_plan, regrasps
+                ), first_plan
+            segments = segments[:done] + sequence_segments(name, box)[done:]
             regrasps += 1
     return {
         "success": True,
