@@ -42,6 +42,7 @@ from sim_harness.capture import capture_object_cloud
 from sim_harness.errors import UnreachablePoseError
 from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_segment, execute_task, first_feasible
 from sim_harness.ground_truth import true_object_box
+from sim_harness.motion import screw_motion_poses
 from sim_harness.objects import ObjectSpec
 from sim_harness.panda import MAX_OPENING
 from sim_harness.robot import PandaRobot
@@ -57,6 +58,8 @@ Matrix = NDArray[np.float64]
 SEQUENCE_TASKS = ("pivot_pour", "pour_return", "tumble")
 #: How far the hand backs off along its approach after releasing the object, metres.
 RETREAT = 0.10
+#: An object whose up axis leans more than this from the vertical at a regrasp is turned back down.
+TILT_DEG = 10.0
 #: Simulation steps the released object is given to settle before the next capture.
 SETTLE_STEPS = 240
 
@@ -117,14 +120,24 @@ def planned_screws(segments: list[Task]) -> list[dict[str, Any]]:
     return out
 
 
-def _release(robot: PandaRobot, lifted: float) -> None:
-    """Lower the object by ``lifted``, open the hand, back off and let the object settle.
+def _release(scene: Scene, robot: PandaRobot, lifted: float, last: Task) -> None:
+    """Set the object down stably for the next grasp, open the hand, back off, let it settle.
 
-    Where the arm cannot lower it in a straight line, the hand opens where it is (the object drops
-    at most the run's lifts); where it cannot back off, it stays open there until the next
-    capture moves it away.
+    A run that ends with the object tilted on a table edge (a pivot, ``last`` with table contacts)
+    is turned back down about that edge first, so that the object rests on its base again rather
+    than falling; otherwise the object is lowered by the run's lifts. Where the arm cannot make a
+    straight move, the hand opens where it is (the object drops at most the run's lifts); where it
+    cannot back off, it stays open there until the next capture moves it away.
     """
-    if lifted > 0:
+    up = scene.object_pose()[:3, 2]
+    tilted = math.degrees(math.acos(min(1.0, abs(float(up[2]))))) > TILT_DEG
+    if tilted and last.env_points.size:
+        with contextlib.suppress(UnreachablePoseError):
+            robot.follow_poses(
+                screw_motion_poses(robot.tcp_pose(), last.axis, last.lifted_point(), -last.angle, steps=10)[1:],
+                max_velocity=0.3,
+            )
+    elif lifted > 0:
         down = robot.tcp_pose()
         down[2, 3] -= lifted
         with contextlib.suppress(UnreachablePoseError):
@@ -189,18 +202,19 @@ def run_sequence(
         pose = grasp.poses[index]
         outcome = execute_task(scene, robot, pose.matrix, pose.pregrasp_matrix, pose.width, run[0], hover_q)
         outcomes.append(outcome.to_dict())
-        motion, lifted = _turn(run[0]), run[0].lift
+        motion, lifted, last = _turn(run[0]), run[0].lift, run[0]
         for seg in run[1:]:
             if not outcome.success:
                 break
-            outcome = execute_segment(scene, robot, moved(seg, motion))
+            last = moved(seg, motion)
+            outcome = execute_segment(scene, robot, last)
             outcomes.append(outcome.to_dict())
-            motion, lifted = _turn(moved(seg, motion)) @ motion, lifted + seg.lift
+            motion, lifted = _turn(last) @ motion, lifted + seg.lift
         if not outcome.success:
             return _failed(outcomes, outcome.stage, outcome.reason, first_plan, regrasps), first_plan
         done += len(run)
         if done < len(segments):  # set it down, look again, plan the rest on the box it now has
-            _release(robot, lifted)
+            _release(scene, robot, lifted, last)
             robot.reset_home()
             try:  # the released object may have rolled out of the cameras' reach, or off the table
                 box = capture()
