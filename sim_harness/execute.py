@@ -197,7 +197,7 @@ def execute_task(
     Returns:
         The outcome; the scene is left as the motion ends (restore a saved state to try again).
     """
-    body = scene.require_object()
+    scene.require_object()  # a scene without an object is a harness fault: raise before moving
     commanded = math.degrees(task.angle)
     R_start = scene.object_pose()[:3, :3]
     robot.open_gripper(min(MAX_OPENING, width + OPENING_CLEARANCE))
@@ -226,17 +226,7 @@ def execute_task(
         return Outcome(
             False, "grasp", f"the fingers closed to {closed.width * 1000:.1f} mm without both touching", commanded
         )
-    held = _in_hand(robot, scene)
-    try:
-        if task.lift > 0:
-            lifted = robot.tcp_pose()
-            lifted[2, 3] += task.lift
-            robot.move_linear(lifted, max_velocity=0.3)
-        robot.follow_poses(_task_poses(robot.tcp_pose(), task)[1:], max_velocity=0.4)
-    except UnreachablePoseError as exc:
-        return _measured(scene, robot, task, held, R_start, "task", exc.message, body)
-    robot.hold(60)
-    return _measured(scene, robot, task, held, R_start, "done", "", body)
+    return _lift_and_turn(scene, robot, task, R_start)
 
 
 def execute_segment(scene: Scene, robot: PandaRobot, task: Task) -> Outcome:
@@ -247,8 +237,12 @@ def execute_segment(scene: Scene, robot: PandaRobot, task: Task) -> Outcome:
     Returns:
         The segment's outcome (stage ``task`` when the arm could not follow the turn).
     """
+    return _lift_and_turn(scene, robot, task, scene.object_pose()[:3, :3])
+
+
+def _lift_and_turn(scene: Scene, robot: PandaRobot, task: Task, R_start: Matrix) -> Outcome:
+    """The task's lift and turn with the object in the hand, measured against ``R_start`` and the hand now."""
     body = scene.require_object()
-    R_start = scene.object_pose()[:3, :3]
     held = _in_hand(robot, scene)
     try:
         if task.lift > 0:

@@ -38,10 +38,8 @@ from screwgrasp_client import GraspServiceError, PlanResult
 from screwmetric.errors import ScrewGraspError
 from screwmetric.geometry.obb import OrientedBox
 from screwmetric.geometry.screw import screw_transform
-from sim_harness.capture import capture_object_cloud
 from sim_harness.errors import UnreachablePoseError
 from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_segment, execute_task, first_feasible
-from sim_harness.ground_truth import true_object_box
 from sim_harness.motion import screw_motion_poses
 from sim_harness.objects import ObjectSpec
 from sim_harness.panda import MAX_OPENING
@@ -251,18 +249,9 @@ def sequence_trial(study: Study, scene: Scene, robot: PandaRobot, spec: ObjectSp
         return result
 
     def capture() -> OrientedBox:
-        latest.append(
-            capture_object_cloud(
-                scene,
-                robot,
-                n_views=study.config.views,
-                voxel=study.config.voxel,
-                config=study.camera,
-                teleport=True,
-                rng=study.sensor_rng,
-            )
-        )
-        return true_object_box(scene)
+        cloud, box = study.capture(scene, robot)
+        latest.append(cloud)
+        return box
 
     outcome, _ = run_sequence(scene, robot, name, box, plan, capture)
     path = study.out / "sequences" / f"{trial_id}.json"

@@ -196,6 +196,10 @@ class Study:
         x = DEFAULT_OBJECT_XY[0] + float(self.rng.uniform(-0.04, 0.04))
         y = DEFAULT_OBJECT_XY[1] + float(self.rng.uniform(-0.08, 0.08))
         scene.spawn(spec, (x, y), float(self.rng.uniform(-np.pi, np.pi)))
+        return self.capture(scene, robot)
+
+    def capture(self, scene: Scene, robot: PandaRobot) -> tuple[PartialCloud, OrientedBox]:
+        """The object where it lies, through the sensor: the cloud and the true box."""
         cloud = capture_object_cloud(
             scene,
             robot,
