@@ -7,6 +7,8 @@ the moment balance, in which a resisting torque ``-tau_r l`` lowers every grasp'
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -74,14 +76,14 @@ def test_a_loaded_plan_is_exact_and_its_certificates_are_the_reference_s(pivot, 
         assert pose.certificate.eta == pytest.approx(ref.eta, abs=1e-6)
 
 
-def test_a_resisting_torque_costs_every_grasp_exactly_itself(pivot, scorer):
+def test_a_resisting_torque_costs_every_grasp_exactly_itself(pivot):
+    """Both plans exact (``scorer="socp"``), one with the load: the same region and poses, etas less 0.2."""
     truth = pivot.truth
-    base = PlanOptions(env_contacts=truth.env, certify=True, max_poses=6, load=TaskLoad())
-    resisted = PlanOptions(
-        env_contacts=truth.env, certify=True, max_poses=6, load=TaskLoad(torque=tuple(-0.2 * truth.screw.l))
-    )
-    a = plan(pivot.points, truth.screw, base, scorer=scorer)
-    b = plan(pivot.points, truth.screw, resisted, scorer=scorer)
+    base = PlanOptions(env_contacts=truth.env, certify=True, max_poses=6, scorer="socp")
+    resisted = dataclasses.replace(base, load=TaskLoad(torque=tuple(-0.2 * truth.screw.l)))
+    a = plan(pivot.points, truth.screw, base)
+    b = plan(pivot.points, truth.screw, resisted)
+    assert a.scorer == b.scorer == "socp"
     np.testing.assert_array_equal(a.region_indices, b.region_indices)
     assert [p.rank for p in a.poses] == [p.rank for p in b.poses]
     for pa, pb in zip(a.poses, b.poses, strict=True):
