@@ -112,15 +112,13 @@ def task_to_domain(params: PlanParams) -> Task:
     """The request's task: its ``screw``, or its ``screws`` as segments (exactly one of them).
 
     Raises:
-        InvalidScrewError: neither or both given, or a bad line.
-        InvalidInputError: ``screws`` empty.
+        InvalidScrewError: neither or both given, or a bad line. (An empty ``screws`` is the
+            planner's to refuse: :func:`~service.planner.sequence.check_segments`.)
     """
     if params.screws is not None and params.screw is not None:
         raise InvalidScrewError("give the task as screw or as screws, not both", field="screws")
     if params.screws is None:
         return screw_to_domain(params.screw if params.screw is not None else ScrewIn())
-    if not params.screws:
-        raise InvalidInputError("screws must hold at least one segment", field="screws")
     return tuple(_segment_to_domain(seg, i) for i, seg in enumerate(params.screws))
 
 

@@ -61,10 +61,7 @@ def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
         value = options.pop(f"screw_{key}", None)
         if value is not None:
             screw[key] = _vec(value, 3, f"screw_{key}")
-    env = [
-        {"point": _vec(p, 3, "env_contacts"), "normal": _vec(n, 3, "env_contacts")}
-        for p, n in (options.pop("env_contacts", None) or [])
-    ]
+    env = _env_contacts(options.pop("env_contacts", None) or [], "env_contacts")
     for key in _VECTOR_OPTIONS:
         if options.get(key) is not None:
             options[key] = _vec(options[key], 3, key)
@@ -87,11 +84,13 @@ def _segment(segment: Mapping[str, Any], index: int) -> dict[str, Any]:
     name = f"screws[{index}]"
     out: dict[str, Any] = {k: _vec(segment[k], 3, f"{name}.{k}") for k in ("axis", "point", "l", "m") if k in segment}
     out["angle"] = float(segment["angle"])
-    out["env_contacts"] = [
-        {"point": _vec(p, 3, f"{name}.env_contacts"), "normal": _vec(n, 3, f"{name}.env_contacts")}
-        for p, n in segment.get("env_contacts", ())
-    ]
+    out["env_contacts"] = _env_contacts(segment.get("env_contacts", ()), f"{name}.env_contacts")
     return out
+
+
+def _env_contacts(pairs: Any, name: str) -> list[dict[str, list[float]]]:
+    """``(point, normal)`` pairs as the wire's contact objects (``name`` the field errors name)."""
+    return [{"point": _vec(p, 3, name), "normal": _vec(n, 3, name)} for p, n in pairs]
 
 
 def plan_query(fields: dict[str, Any]) -> list[tuple[str, str]]:
