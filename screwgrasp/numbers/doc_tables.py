@@ -195,16 +195,18 @@ def weights_by_family(card: Mapping[str, Any]) -> str:
 def _model_eval_table(doc: Mapping[str, Any]) -> str:
     """docs/network.md: both shipped models ranked on fresh cuboids of each family (``model eval``)."""
     labels = {"v1": "v1 (pivots)", "v2": "v2 (every screw family)", "v3": "v3 (thin and short boxes, all screws)"}
+    runs = runs_of(doc, "model-eval")
+    names = sorted(runs[0].raw["models"])
     rows = []
-    for run in runs_of(doc, "model-eval"):
+    for run in runs:
         r, models = run.raw, run.raw["models"]
         cells = [labels.get(r["family"], r["family"]), f"{r['cuboids']} (seed {r['seed']})", str(r["groups"])]
-        for name in ("v1", "v2"):
+        for name in names:
             s = f"{models[name]['spearman_median']:.4f}"
             cells.append(f"{f'**{s}**' if name == DEFAULT_MODEL else s} / {models[name]['top10_fraction_median']:.3f}")
         rows.append(cells)
-    head = ["family", "fresh cuboids", "groups", "`v1` Spearman / top-10", "`v2` Spearman / top-10"]
-    return _measured(doc, "model-eval", head, ["---"] * 5, rows)
+    head = ["family", "fresh cuboids", "groups", *(f"`{name}` Spearman / top-10" for name in names)]
+    return _measured(doc, "model-eval", head, ["---"] * len(head), rows)
 
 
 def _model_eval_model(doc: Mapping[str, Any], family: str, model: str) -> float:
@@ -220,9 +222,9 @@ def _model_eval_v1_random(doc: Mapping[str, Any]) -> str:
 
 
 def _model_eval_pivots(doc: Mapping[str, Any]) -> str:
-    """docs/network.md: ``v2`` against ``v1`` on fresh pivots."""
-    v1, v2 = _model_eval_model(doc, "v1", "v1"), _model_eval_model(doc, "v1", "v2")
-    return f"{'costs nothing' if v2 >= v1 else 'costs a little'} on pivots ({v2:.4f} against {v1:.4f})"
+    """docs/network.md: the default model against the pivots-only ``v1`` on fresh pivots."""
+    v1, ours = _model_eval_model(doc, "v1", "v1"), _model_eval_model(doc, "v1", DEFAULT_MODEL)
+    return f"{'costs nothing' if ours >= v1 else 'costs a little'} on pivots ({ours:.4f} against {v1:.4f})"
 
 
 def _network_table(doc: Mapping[str, Any]) -> str:

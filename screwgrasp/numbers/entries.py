@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+from models.names import DEFAULT_MODEL
 from screwgrasp.numbers.exact_tables import MEASUREMENTS
 from screwgrasp.numbers.measurement import (
     CommandRun,
@@ -64,9 +65,13 @@ def _datagen(runs: Sequence[CommandRun]) -> str:
 
 def _model_eval(runs: Sequence[CommandRun]) -> str:
     pivots, every = runs[0].raw["models"], runs[1].raw["models"]
+    thin = runs[2].raw["models"] if len(runs) > 2 else None
+    ours = DEFAULT_MODEL
     text = (
-        f"Spearman {pivots['v2']['spearman_median']:.3f} (pivots) and {every['v2']['spearman_median']:.3f} "
-        f"(every screw family) for the default `v2`"
+        f"Spearman {pivots[ours]['spearman_median']:.3f} (pivots), {every[ours]['spearman_median']:.3f} "
+        f"(every screw family)"
+        + (f" and {thin[ours]['spearman_median']:.3f} (thin and short boxes)" if thin else "")
+        + f" for the default `{ours}`"
     )
     if "v1" in pivots and "v1" in every:
         text += (

@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from models.names import DEFAULT_MODEL
 from screwgrasp.numbers.measurement import CommandRun, Measurement, markdown_table, percent, read_study, runs_of
 
 #: The paper's robot: successful trials per task (DESIGN.md section 10).
@@ -57,7 +58,7 @@ def study_table(doc: Mapping[str, Any]) -> str:
     """docs/harness.md's FGE table of the 400-trial protocol: the network and both baselines, one run."""
     overall = runs_of(doc, "study-400")[0].raw["report"]["overall"]
     names = {
-        "network": "**screwgrasp (network `v2`, the default exact re-rank)**",
+        "network": f"**screwgrasp (network `{DEFAULT_MODEL}`, the default exact re-rank)**",
         "random": "random ranking (mean of 1,000 draws per trial)",
         "centre": "pose nearest the box centre",
     }

@@ -25,26 +25,32 @@ from screwmetric.socp.fast import solve_batch
 from tests.models.numpy_net import numpy_scores
 
 
-def test_both_families_are_shipped_with_cards():
-    assert {"v1", "v2"} <= set(available_models())
+def test_every_family_is_shipped_with_a_card():
+    assert {"v1", "v2", "v3"} <= set(available_models())
     assert DEFAULT_MODEL in available_models()
-    for name in ("v1", "v2"):
+    for name in ("v1", "v2", "v3"):
         card = load_card(name)
         for key in ("families", "points", "seed", "epochs", "train_loss", "held_out_loss", "sha256"):
             assert key in card
         assert card["sha256"] == file_sha256(WEIGHTS_DIR / name / "model.safetensors")
     assert load_card("v1")["families"] == ["v1"]
     assert load_card("v2")["families"] == ["v1", "v2"]
+    assert load_card("v3")["families"] == ["v1", "v2", "v3"]
+    # v3 is v2 fine-tuned: its card names the weights it started from, by checksum.
+    assert load_card("v3")["init"] == {"name": "v2", "sha256": load_card("v2")["sha256"]}
 
 
-@pytest.mark.parametrize("name", ["v1", "v2"])
+@pytest.mark.parametrize("name", ["v1", "v2", "v3"])
 def test_cards_state_the_envelope_of_their_families(name):
     card = load_card(name)
     assert card["envelope"] == training_envelope(card["families"]).to_dict()
     env = model_envelope(card)
     assert env == training_envelope(card["families"])
-    assert env.box_violations([0.1, 0.06, 0.2]) == []  # the pivot test's box is inside both
-    assert env.box_violations([0.07, 0.0127, 0.045])  # the domino box of issue #12 is outside both
+    assert env.box_violations([0.1, 0.06, 0.2]) == []  # the pivot test's box is inside all three
+    # The domino box of issue #12 (12.7 mm jaw side) is outside v1 and v2; v3 was trained on such boxes.
+    assert bool(env.box_violations([0.07, 0.0127, 0.045])) == (name != "v3")
+    # A glue stick lying down (28 mm across, 110 mm long): inside v3's envelope, under v2's 40 mm.
+    assert bool(env.box_violations([0.11, 0.028, 0.028])) == (name != "v3")
 
 
 def test_a_card_without_an_envelope_is_refused():
@@ -52,7 +58,7 @@ def test_a_card_without_an_envelope_is_refused():
         model_envelope({"name": "old"})
 
 
-@pytest.mark.parametrize("name", ["v1", "v2"])
+@pytest.mark.parametrize("name", ["v1", "v2", "v3"])
 def test_shipped_scores_are_the_weights_through_the_documented_equations(name):
     # The served module folds BatchNorm into the linear layers; the numpy reading of the equations
     # takes the safetensors file as it is on disk.
@@ -65,7 +71,7 @@ def test_shipped_scores_are_the_weights_through_the_documented_equations(name):
     np.testing.assert_allclose(model.score(x), expected, atol=1e-5)
 
 
-@pytest.mark.parametrize("name", ["v1", "v2"])
+@pytest.mark.parametrize("name", ["v1", "v2", "v3"])
 def test_shipped_weights_rank_a_pivot_grid_like_the_socp(name):
     # The paper's family: a 10 x 6 x 20 cm box pivoting about its bottom edge at x = +5 cm (table
     # contacts at the edge's ends), the screw along the edge in the direction that lifts the centre
@@ -110,3 +116,30 @@ def test_tampered_weights_are_refused(tmp_path):
 def test_unknown_model():
     with pytest.raises(ModelError, match="unknown model"):
         load_model("v9")
+
+
+def _pivot_grid(dx: float, dy: float, dz: float, n: int = 7):
+    """Contact pairs on the +/-y faces of a (dx, dy, dz) box, pivoting about its bottom edge at +x.
+
+    Table contacts at the edge's ends; the screw along +y through the edge, which lifts the centre
+    of mass. Returns (contacts (N, 2, 3), normals (N, 2, 3), screw, env (2, 3)).
+    """
+    x, z = np.meshgrid(np.linspace(-0.45 * dx, 0.45 * dx, n), np.linspace(-0.45 * dz, 0.45 * dz, n), indexing="ij")
+    c1 = np.stack([x.ravel(), np.full(x.size, -dy / 2), z.ravel()], axis=1)
+    contacts = np.stack([c1, c1 * [1, -1, 1]], axis=1)
+    normals = np.broadcast_to(np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]), contacts.shape)
+    env = np.array([[dx / 2, -dy / 2, -dz / 2], [dx / 2, dy / 2, -dz / 2]])
+    return contacts, normals, screw_from_axis_point([0.0, 1.0, 0.0], [dx / 2, 0.0, -dz / 2]), env
+
+
+def test_v3_ranks_the_domino_box_of_issue_12_like_the_socp():
+    # Issue #12's worst blind spot: the domino (70 x 12.7 x 45 mm), 10 of 10 trials below FGE 0.9
+    # with v2. The SOCP on the same grid is the oracle; v2 is shown beside it, outside its envelope.
+    contacts, normals, screw, env = _pivot_grid(0.07, 0.0127, 0.045)
+    socp = solve_batch(contacts, normals, screw.l, env, np.tile([0.0, 0.0, 1.0], (2, 1)), MetricParams())
+    assert socp.feasible.all()
+    features = pair_features(contacts, screw)
+    v3 = spearman(socp.eta, load_model("v3").score(features))
+    v2 = spearman(socp.eta, load_model("v2").score(features))
+    assert v3 >= 0.95
+    assert v3 > v2

@@ -44,9 +44,9 @@ def test_model_info_json():
     result = runner.invoke(app, ["model", "info", "--json"])
     assert result.exit_code == 0, result.output
     body = json.loads(result.stdout)
-    assert body["default"] == "v2"
-    assert {"v1", "v2"} <= set(body["models"])
-    assert len(body["models"]["v2"]["sha256"]) == 64
+    assert body["default"] == "v3"
+    assert {"v1", "v2", "v3"} <= set(body["models"])
+    assert len(body["models"]["v3"]["sha256"]) == 64
 
 
 def test_model_eval_json_small():

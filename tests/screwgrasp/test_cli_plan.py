@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from models.names import DEFAULT_MODEL
 from screwgrasp.cli import app
 from screwmetric.geometry import load_cloud
 from screwmetric.geometry.pivot import pivot_task
 from service.schemas import PlanResponse
 
 runner = CliRunner()
-MODEL = os.environ.get("SCREWGRASP_TEST_MODEL", "v2")
+MODEL = os.environ.get("SCREWGRASP_TEST_MODEL", DEFAULT_MODEL)
 
 
 def pivot_args(path):

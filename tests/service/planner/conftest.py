@@ -6,6 +6,7 @@ import os
 
 import pytest
 
+from models.names import DEFAULT_MODEL
 from screwmetric.geometry.synthetic import BoxScene, box_scene
 from service.planner.pipeline import network_scorer
 from service.planner.scoring import NetworkScorer
@@ -13,7 +14,7 @@ from service.planner.scoring import NetworkScorer
 
 @pytest.fixture(scope="session")
 def scorer() -> NetworkScorer:
-    return network_scorer(os.environ.get("SCREWGRASP_TEST_MODEL", "v2"))
+    return network_scorer(os.environ.get("SCREWGRASP_TEST_MODEL", DEFAULT_MODEL))
 
 
 @pytest.fixture(scope="session")

@@ -8,6 +8,7 @@ from typing import Any
 import pytest
 from screwgrasp_client.trials import write_trial
 
+from models.names import DEFAULT_MODEL
 from screwgrasp.benchmarks.trials import synthetic_trial
 from service.planner.fge import fge_trial
 from service.planner.pipeline import network_scorer
@@ -36,7 +37,7 @@ def single_trial_fge(trial: TrialIn) -> dict[str, Any]:
         domain.options,
         k=k,
         m=m,
-        network=network_scorer("v2"),
+        network=network_scorer(DEFAULT_MODEL),
         random_draws=RANDOM_DRAWS,
         seed=domain.seed,
     ).to_dict()
