@@ -244,16 +244,17 @@ def _lift_and_turn(scene: Scene, robot: PandaRobot, task: Task, R_start: Matrix)
     """The task's lift and turn with the object in the hand, measured against ``R_start`` and the hand now."""
     body = scene.require_object()
     held = _in_hand(robot, scene)
-    try:
-        if task.lift > 0:
-            lifted = robot.tcp_pose()
-            lifted[2, 3] += task.lift
-            robot.move_linear(lifted, max_velocity=0.3)
-        robot.follow_poses(_task_poses(robot.tcp_pose(), task)[1:], max_velocity=0.4)
-    except UnreachablePoseError as exc:
-        return _measured(scene, robot, task, held, R_start, "task", exc.message, body)
-    robot.hold(60)
-    return _measured(scene, robot, task, held, R_start, "done", "", body)
+    with scene.engaged_load():  # a task wrench (sim_harness.loads) acts from the grasp to the end
+        try:
+            if task.lift > 0:
+                lifted = robot.tcp_pose()
+                lifted[2, 3] += task.lift
+                robot.move_linear(lifted, max_velocity=0.3)
+            robot.follow_poses(_task_poses(robot.tcp_pose(), task)[1:], max_velocity=0.4)
+        except UnreachablePoseError as exc:
+            return _measured(scene, robot, task, held, R_start, "task", exc.message, body)
+        robot.hold(60)
+        return _measured(scene, robot, task, held, R_start, "done", "", body)
 
 
 def _measured(

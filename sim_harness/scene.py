@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from screwmetric.geometry.se3 import matrix_from_pose
 from sim_harness.errors import NoObjectError, SimulationError
+from sim_harness.loads import ObjectLoad
 from sim_harness.objects import ObjectSpec
 
 Matrix = NDArray[np.float64]
@@ -150,6 +151,9 @@ class Scene:
         self.object_id: int | None = None
         self.object_spec: ObjectSpec | None = None
         self._closed = False
+        #: What the object carries and the task does to it (:mod:`sim_harness.loads`), if anything.
+        self.object_load: ObjectLoad | None = None
+        self._load_engaged = False
 
     def _load_egl(self) -> int:
         loader = pkgutil.get_loader("eglRenderer")
@@ -214,9 +218,21 @@ class Scene:
         return TABLE_TOP_Z
 
     def step(self, n: int = 1) -> None:
-        """Advance the physics by ``n`` steps of :attr:`time_step` seconds."""
+        """Advance the physics by ``n`` steps of :attr:`time_step` seconds (applying :attr:`object_load`)."""
         for _ in range(n):
+            if self.object_load is not None and self.object_id is not None:
+                pose = self.object_pose()
+                self.object_load.apply(self.client, self.object_id, pose, engaged=self._load_engaged)
             p.stepSimulation(physicsClientId=self.client)
+
+    @contextmanager
+    def engaged_load(self) -> Iterator[None]:
+        """Within this block the object's task wrench acts (:class:`~sim_harness.loads.ObjectLoad`)."""
+        self._load_engaged = True
+        try:
+            yield
+        finally:
+            self._load_engaged = False
 
     def save_state(self) -> int:
         """Snapshot the whole world in memory; returns an id for :meth:`restore_state`."""
@@ -323,6 +339,7 @@ class Scene:
             p.removeBody(self.object_id, physicsClientId=self.client)
         self.object_id = None
         self.object_spec = None
+        self.object_load = None
 
     def require_object(self) -> int:
         """The spawned object's body id.

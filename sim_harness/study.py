@@ -32,7 +32,6 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -42,23 +41,28 @@ from screwgrasp_client import GraspServiceError, PlanResult
 from screwgrasp_client.trials import make_trial, write_trial
 
 from screwmetric.geometry.obb import OrientedBox
+from sim_harness.baselines import BASELINES, baseline_order
 from sim_harness.camera import CameraConfig
 from sim_harness.capture import PartialCloud, capture_object_cloud
 from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_task, first_feasible
 from sim_harness.ground_truth import true_object_box
+from sim_harness.loaded_tasks import LOADED_TASKS, loaded_task
+from sim_harness.loaded_tasks import eligible as loaded_eligible
 from sim_harness.objects import CATALOGUE, ObjectSpec
 from sim_harness.panda import MAX_OPENING
 from sim_harness.recording import StudyRecording
 from sim_harness.robot import PandaRobot
-from sim_harness.scene import DEFAULT_OBJECT_XY, Scene
+from sim_harness.scene import DEFAULT_OBJECT_XY, SETTLE_STEPS, Scene
 from sim_harness.sensor import sensor_model
 from sim_harness.sequences import SEQUENCE_TASKS, sequence_trial
 from sim_harness.sequences import eligible as sequence_eligible
+from sim_harness.study_config import StudyConfig
 from sim_harness.summary import StudySummary, TrialRecord, progress_line, summarise, to_markdown
 from sim_harness.tasks import Task, make_task
 
 __all__ = [
     "EXECUTED_TASKS",
+    "LOADED_TASKS",
     "WIDE_THRESHOLD",
     "PlanClient",
     "Study",
@@ -107,6 +111,8 @@ def study_objects(n: int | None = None) -> list[ObjectSpec]:
 
 def eligible(spec: ObjectSpec, task: str) -> bool:
     """Whether ``task`` makes sense for an object: pivots for boxes, pouring and screwing for tall objects."""
+    if task in LOADED_TASKS:
+        return loaded_eligible(spec, task)
     height = spec.extents[2]
     if task == "pivot":
         return spec.kind == "box" and height >= 0.07
@@ -115,41 +121,6 @@ def eligible(spec: ObjectSpec, task: str) -> bool:
     if task == "screw":
         return spec.kind in ("box", "cylinder") and height >= 0.06
     return True
-
-
-@dataclass(frozen=True)
-class StudyConfig:
-    """What a study runs.
-
-    Attributes:
-        objects: Objects for the random-screw protocol (40 in the paper's).
-        screws: Random screws per object (10 in the paper's).
-        tasks: Which of ``random``, ``pivot``, ``pour``, ``screw`` to run.
-        task_trials: Executed trials per task (pivot, pour, screw).
-        seed: Seed of placements and screws.
-        views: Camera viewpoints per capture (1 to 3).
-        voxel: Voxel edge of the decimation of the cloud sent to the service (one measured point
-            per voxel), metres.
-        baseline: Also execute the task-agnostic baseline on every executed trial.
-        execute_random: Execute the random-screw trials as well (a lift and a 60 degree turn).
-        max_poses: Poses asked of the service for our grasp.
-        sensor: Depth sensor model of the captures, ``d415`` or ``ideal``.
-        rerank: The plans' exact re-rank (the service's ``rerank`` option); ``None`` leaves the
-            service's default.
-    """
-
-    objects: int = 40
-    screws: int = 10
-    tasks: tuple[str, ...] = ("random", "pivot", "pour", "screw")
-    task_trials: int = 20
-    seed: int = 0
-    views: int = 3
-    voxel: float = 0.003
-    baseline: bool = True
-    execute_random: bool = False
-    max_poses: int = 50
-    sensor: str = "d415"
-    rerank: int | None = None
 
 
 def _feasible_outcome(reason: str, task: Task) -> Outcome:
@@ -188,15 +159,38 @@ class Study:
         self.sensor_rng = np.random.default_rng([self.config.seed, 415])
 
     # --- one object on the table -------------------------------------------------------------
-    def _place(self, scene: Scene, robot: PandaRobot, spec: ObjectSpec) -> tuple[PartialCloud, OrientedBox]:
-        """Put ``spec`` on the table, capture it through the sensor; the cloud and the true box."""
+    def _spawn(self, scene: Scene, robot: PandaRobot, spec: ObjectSpec) -> None:
+        """Put ``spec`` on the table at a random placement near the default position."""
         robot.reset_home()
         if scene.object_id is not None:
             scene.remove_object()
         x = DEFAULT_OBJECT_XY[0] + float(self.rng.uniform(-0.04, 0.04))
         y = DEFAULT_OBJECT_XY[1] + float(self.rng.uniform(-0.08, 0.08))
         scene.spawn(spec, (x, y), float(self.rng.uniform(-np.pi, np.pi)))
+
+    def _place(self, scene: Scene, robot: PandaRobot, spec: ObjectSpec) -> tuple[PartialCloud, OrientedBox]:
+        """Put ``spec`` on the table, capture it through the sensor; the cloud and the true box."""
+        self._spawn(scene, robot, spec)
         return self.capture(scene, robot)
+
+    def _place_task(
+        self, scene: Scene, robot: PandaRobot, spec: ObjectSpec, name: str
+    ) -> tuple[PartialCloud, Task, dict[str, Any] | None]:
+        """Place ``spec`` for executed task ``name``: the cloud, the task on the true box, the plan's ``load``.
+
+        A loaded task's load (:mod:`sim_harness.loaded_tasks`) is set on the object as it is placed,
+        and the object settles under it before the capture.
+        """
+        if name not in LOADED_TASKS:
+            cloud, box = self._place(scene, robot, spec)
+            return cloud, make_task(name, box), None
+        self._spawn(scene, robot, spec)
+        end = 1 if self.rng.uniform() < 0.5 else -1
+        _, scene.object_load = loaded_task(name, true_object_box(scene), scene.object_pose(), end, spec.mass)
+        scene.step(SETTLE_STEPS)  # the contents' weight on the object as it lies
+        cloud, box = self.capture(scene, robot)
+        task, scene.object_load = loaded_task(name, box, scene.object_pose(), end, spec.mass)
+        return cloud, task, scene.object_load.request_load(scene.object_pose(), spec.mass)
 
     def capture(self, scene: Scene, robot: PandaRobot) -> tuple[PartialCloud, OrientedBox]:
         """The object where it lies, through the sensor: the cloud and the true box."""
@@ -246,16 +240,20 @@ class Study:
         task: Task,
         trial_id: str,
         execute: bool,
+        *,
+        load: dict[str, Any] | None = None,
+        baselines: tuple[str, ...] = ("centre",),
     ) -> TrialRecord:
+        loaded: dict[str, Any] = {} if load is None else {"load": load}
         try:
-            plan, plan_ms = self._plan(cloud, task, max_poses=self.config.max_poses)
+            plan, plan_ms = self._plan(cloud, task, max_poses=self.config.max_poses, **loaded)
         except GraspServiceError as exc:
             failed = {"error": exc.code, "message": exc.message, "sensor": self.config.sensor}
             self._write(trial_id, spec, cloud, task, None, failed)
             return TrialRecord(
                 trial_id, spec.name, task.name, len(cloud.points), 0.0, error=f"{exc.code}: {exc.message}"
             )
-        ours = base = None
+        ours = base = top_down = None
         rank = None
         grasp = None
         widened = False
@@ -266,7 +264,7 @@ class Study:
             outcome, rank = self._execute(scene, robot, task, plan, list(range(len(plan.poses))))
             if rank is None:  # nothing in the region can follow the task: widen the region once
                 try:
-                    executed, _ = self._plan(cloud, task, max_poses=100, threshold=WIDE_THRESHOLD)
+                    executed, _ = self._plan(cloud, task, max_poses=100, threshold=WIDE_THRESHOLD, **loaded)
                     outcome, rank = self._execute(scene, robot, task, executed, list(range(len(executed.poses))))
                     widened = True
                 except GraspServiceError:
@@ -275,17 +273,8 @@ class Study:
             if rank is not None:
                 grasp = executed.poses[rank - 1].matrix
             if self.config.baseline:
-                scene.restore_state(state)
-                robot.set_joint_positions(q_home, opening=MAX_OPENING)
-                try:
-                    wide, _ = self._plan(cloud, task, max_poses=200, threshold=1e-3)
-                    dist = [float(np.linalg.norm(p.position - wide.box_center)) for p in wide.poses]
-                    outcome_b, _ = self._execute(
-                        scene, robot, task, wide, [int(i) for i in np.argsort(dist, kind="stable")]
-                    )
-                except GraspServiceError as exc:
-                    outcome_b = _feasible_outcome(f"{exc.code}: {exc.message}", task)
-                base = outcome_b.to_dict()
+                outcomes = {b: self._baseline(scene, robot, (state, q_home), cloud, task, b) for b in baselines}
+                base, top_down = outcomes.get("centre"), outcomes.get("top_down")
             scene.restore_state(state)
             robot.set_joint_positions(q_home, opening=MAX_OPENING)
         meta: dict[str, Any] = {
@@ -298,12 +287,48 @@ class Study:
             meta.update(success=bool(ours["success"]), outcome=ours, pose_rank=rank, region_widened=widened)
         if base is not None:
             meta.update(baseline_success=bool(base["success"]), baseline_outcome=base)
+        if top_down is not None:
+            meta.update(top_down_success=bool(top_down["success"]), top_down_outcome=top_down)
+        if load is not None:
+            meta.update(load=load)
         self._write(trial_id, spec, cloud, task, plan, meta)
         if self.recording is not None:
             self.recording.trial(trial_id, cloud, task, plan.region_indices, plan.region_scores, grasp, ours)
         return TrialRecord(
-            trial_id, spec.name, task.name, len(cloud.points), plan_ms, ours, base, rank, widened=widened
+            trial_id,
+            spec.name,
+            task.name,
+            len(cloud.points),
+            plan_ms,
+            ours,
+            base,
+            rank,
+            widened=widened,
+            top_down=top_down,
         )
+
+    def _baseline(
+        self,
+        scene: Scene,
+        robot: PandaRobot,
+        start: tuple[int, Any],
+        cloud: PartialCloud,
+        task: Task,
+        name: str,
+    ) -> dict[str, Any]:
+        """Baseline ``name`` (:mod:`sim_harness.baselines`) from the world's saved ``start`` (state, arm).
+
+        Its poses come from a wide plan of the same screw without the load: the baselines are task-agnostic.
+        """
+        state, q_home = start
+        scene.restore_state(state)
+        robot.set_joint_positions(q_home, opening=MAX_OPENING)
+        try:
+            wide, _ = self._plan(cloud, task, max_poses=200, threshold=1e-3)
+            outcome, _ = self._execute(scene, robot, task, wide, baseline_order(name, wide))
+        except GraspServiceError as exc:
+            outcome = _feasible_outcome(f"{exc.code}: {exc.message}", task)
+        return outcome.to_dict()
 
     def _write(
         self,
@@ -352,13 +377,14 @@ class Study:
                         )
                         records.append(rec)
                         self.progress(progress_line(rec))
-            for name in (t for t in EXECUTED_TASKS if t in cfg.tasks):
+            for name in (t for t in (*EXECUTED_TASKS, *LOADED_TASKS) if t in cfg.tasks):
                 pool = [o for o in study_objects() if eligible(o, name)]
                 for i in range(cfg.task_trials):
                     spec = pool[i % len(pool)]
-                    cloud, box = self._place(scene, robot, spec)
-                    task = make_task(name, box)
-                    rec = self._trial(scene, robot, spec, cloud, task, f"{spec.name}-{name}-{cfg.seed}-{i:02d}", True)
+                    cloud, task, load = self._place_task(scene, robot, spec, name)
+                    trial_id = f"{spec.name}-{name}-{cfg.seed}-{i:02d}"
+                    baselines = BASELINES if load is not None else ("centre",)
+                    rec = self._trial(scene, robot, spec, cloud, task, trial_id, True, load=load, baselines=baselines)
                     records.append(rec)
                     self.progress(progress_line(rec))
             for name in (t for t in SEQUENCE_TASKS if t in cfg.tasks):

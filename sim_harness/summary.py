@@ -22,6 +22,7 @@ class TrialRecord:
         ours_rank: Rank of the executed pose among the service's (None when none was feasible).
         widened: The region had no feasible pose and the executed one came from the widened plan.
         error: Why the trial could not be planned, if so.
+        top_down: Outcome with the top-down baseline's pose (loaded tasks; None otherwise).
     """
 
     trial_id: str
@@ -34,6 +35,7 @@ class TrialRecord:
     ours_rank: int | None = None
     error: str | None = None
     widened: bool = False
+    top_down: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,8 @@ def progress_line(rec: TrialRecord) -> str:
     if rec.ours is None:
         return f"{rec.trial_id}: planned ({rec.points} points, {rec.plan_ms:.0f} ms)"
     base = "" if rec.baseline is None else f"; baseline {'ok' if rec.baseline['success'] else rec.baseline['stage']}"
+    if rec.top_down is not None:
+        base += f"; top-down {'ok' if rec.top_down['success'] else rec.top_down['stage']}"
     ours = "ok" if rec.ours["success"] else f"{rec.ours['stage']} {rec.ours['reason'][:60]}"
     return f"{rec.trial_id}: ours {ours}{base}"
 
@@ -79,7 +83,8 @@ def progress_line(rec: TrialRecord) -> str:
 def _rates(recs: list[TrialRecord]) -> dict[str, Any]:
     ours = [r.ours["success"] for r in recs if r.ours is not None]
     base = [r.baseline["success"] for r in recs if r.baseline is not None]
-    return {
+    top = [r.top_down["success"] for r in recs if r.top_down is not None]
+    out = {
         "trials": len(recs),
         "executed": len(ours),
         "ours_success": int(sum(ours)),
@@ -88,6 +93,9 @@ def _rates(recs: list[TrialRecord]) -> dict[str, Any]:
         "baseline_rate": sum(base) / len(base) if base else None,
         "plan_errors": sum(1 for r in recs if r.error),
     }
+    if top:
+        out.update(top_down_success=int(sum(top)), top_down_rate=sum(top) / len(top))
+    return out
 
 
 def summarise(records: list[TrialRecord], wall_s: float, renderer: str, sensor: str = "d415") -> StudySummary:
@@ -117,13 +125,14 @@ def to_markdown(summary: StudySummary) -> str:
         f"{summary.trials} trials, {summary.executed} executed, {summary.wall_s:.0f} s, renderer {summary.renderer}, "
         f"sensor {summary.sensor}.",
         "",
-        "| task | trials | executed | ours | baseline (nearest the centre) | plan errors |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| task | trials | executed | ours | baseline (nearest the centre) | baseline (top-down) | plan errors |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for task, r in summary.by_task.items():
         ours = f"{r['ours_success']}/{r['executed']}" if r["executed"] else "–"
         base = f"{r['baseline_success']}/{r['executed']}" if r["baseline_rate"] is not None else "–"
-        lines.append(f"| {task} | {r['trials']} | {r['executed']} | {ours} | {base} | {r['plan_errors']} |")
+        top = f"{r['top_down_success']}/{r['executed']}" if r.get("top_down_rate") is not None else "–"
+        lines.append(f"| {task} | {r['trials']} | {r['executed']} | {ours} | {base} | {top} | {r['plan_errors']} |")
     failures = [r for r in summary.records if r.ours is not None and not r.ours["success"]]
     if failures:
         lines += ["", "## Failures (ours)", "", "| trial | stage | reason |", "| --- | --- | --- |"]

@@ -38,7 +38,7 @@ from screwmetric.geometry.obb import OrientedBox, gravity_aligned_box
 from screwmetric.geometry.pivot import pivot_edge
 
 Array = NDArray[np.float64]
-TaskName = Literal["pivot", "pour", "screw", "random"]
+TaskName = Literal["pivot", "pour", "screw", "random", "pour_heavy", "screw_resist", "pivot_wall"]
 TASKS: tuple[TaskName, ...] = ("pivot", "pour", "screw", "random")
 
 
@@ -47,7 +47,8 @@ class Task:
     """A task screw with its motion, in the base frame.
 
     Attributes:
-        name: ``pivot``, ``pour``, ``screw`` or ``random``.
+        name: ``pivot``, ``pour``, ``screw`` or ``random``, or a loaded task of
+            :mod:`sim_harness.loaded_tasks` (one of those with a load).
         axis: Unit direction of the screw, shape (3,).
         point: A point on the screw, shape (3,), metres.
         angle: Commanded turn about the screw, radians (right-handed about ``axis``).

@@ -43,7 +43,12 @@ def sim_run(
     objects: Annotated[int, typer.Option("--objects", min=0, help="Objects, random screws (40).")] = 40,
     screws: Annotated[int, typer.Option("--screws", min=0, help="Random screws per object (10).")] = 10,
     tasks: Annotated[
-        str, typer.Option("--tasks", help="random,pivot,pour,screw and the sequences pivot_pour,pour_return,tumble.")
+        str,
+        typer.Option(
+            "--tasks",
+            help="random,pivot,pour,screw; loaded: pour_heavy,screw_resist,pivot_wall; "
+            "sequences: pivot_pour,pour_return,tumble.",
+        ),
     ] = "random,pivot,pour,screw",
     task_trials: Annotated[int, typer.Option("--task-trials", min=0, help="Executed trials per task.")] = 20,
     server: Annotated[str | None, typer.Option("--server", help="Service URL (default: a local one).")] = None,

@@ -114,3 +114,41 @@ def test_an_unknown_sensor_is_refused(tmp_path):
         Study(None, tmp_path, StudyConfig(sensor="kinect"))  # type: ignore[arg-type]
     result = CliRunner().invoke(app, ["sim", "run", "--sensor", "kinect", "--out", str(tmp_path), "--json"])
     assert result.exit_code == 2 and json.loads(result.stdout)["error"]["field"] == "sensor"
+
+
+class _Recorder:
+    """A client that records each plan's keyword options and passes the call on."""
+
+    def __init__(self, client):
+        self.client, self.calls = client, []
+
+    def plan(self, points, **options):
+        self.calls.append(options)
+        return self.client.plan(points, **options)
+
+
+@pytest.mark.parametrize("task", ["pour_heavy", "screw_resist", "pivot_wall"])
+def test_every_loaded_task_has_enough_objects(task):
+    assert sum(eligible(o, task) for o in study_objects()) >= 10
+
+
+def test_a_loaded_task_tells_our_plan_its_load_and_runs_both_baselines(base_url, tmp_path):
+    from sim_harness.loaded_tasks import POUR_MASS
+
+    config = StudyConfig(objects=0, screws=0, tasks=("pour_heavy",), task_trials=1, views=2, seed=4)
+    with GraspClient(base_url) as client:
+        recorder = _Recorder(client)
+        summary = Study(recorder, tmp_path, config).run()
+    ours, *rest = recorder.calls
+    # Our plan carries the whole object's mass (body and contents) and its shifted centre of mass.
+    assert ours["load"]["mass"] == pytest.approx(POUR_MASS)
+    assert "force" not in ours["load"]
+    # The widened plan (if any) is ours too; the last two plans are the baselines', told nothing.
+    assert [("load" in c) for c in rest[-2:]] == [False, False]
+    assert all(c["threshold"] == 1e-3 for c in rest[-2:])
+    trial = read_trial(list_trials(tmp_path / "trials")[0])
+    assert trial.task == "pour_heavy" and trial.meta["load"] == ours["load"]
+    assert {"baseline_outcome", "top_down_outcome"} <= set(trial.meta)
+    row = summary.by_task["pour_heavy"]
+    assert row["executed"] == 1 and "top_down_success" in row
+    assert "baseline (top-down)" in (tmp_path / "summary.md").read_text()
