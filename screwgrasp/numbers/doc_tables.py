@@ -19,7 +19,13 @@ from models.names import DEFAULT_MODEL
 from screwgrasp.numbers.exact_tables import rerank_table
 from screwgrasp.numbers.measurement import markdown_table as _table
 from screwgrasp.numbers.measurement import percent, runs_of, span
-from screwgrasp.numbers.task_tables import sequence_cost, sequence_tasks_table, study_table, task_table
+from screwgrasp.numbers.task_tables import (
+    loaded_tasks_table,
+    sequence_cost,
+    sequence_tasks_table,
+    study_table,
+    task_table,
+)
 
 Renderer = Callable[[Mapping[str, Any]], str]
 #: The shipped weights' directory (one folder per model, each with its ``card.json``).
@@ -319,6 +325,7 @@ DOC_REGIONS: dict[str, dict[str, Renderer]] = {
         "tasks-table": task_table,
         "study-400-table": study_table,
         "sequence-tasks-table": sequence_tasks_table,
+        "loaded-tasks-table": loaded_tasks_table,
     },
     "docs/planner.md": {
         "plan-2k": _plan_size("plan-sizes", 0),

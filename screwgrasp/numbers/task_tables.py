@@ -1,6 +1,7 @@
 """The executed tasks' and the sequences' generated tables (docs/harness.md, docs/planner.md).
 
-:data:`SEQUENCE_MEASUREMENTS` is the registry's entry for what a sequence of screws costs a plan
+:data:`SEQUENCE_MEASUREMENTS` holds the registry's entries of issue #14: the sequence tasks, the
+loaded tasks against both baselines, and what a sequence of screws costs a plan
 (``bench/sequence_plan.py``); the renderers read only the numbers document they are given.
 """
 
@@ -143,6 +144,56 @@ def sequence_tasks_table(doc: Mapping[str, Any]) -> str:
     return "\n".join([*markdown_table(head, ["---", "---:", "---:", "---", "---"], rows), "", cmds + "."])
 
 
+#: The loaded tasks of issue #14, as ``sim run --tasks`` names them.
+LOADED_TASKS = ("pour_heavy", "screw_resist", "pivot_wall")
+#: What issue #14 asks of them: ours at least this far above each baseline, on every task and seed.
+LOADED_MARGIN = 0.20
+
+
+def _loaded_study(seed: int) -> str:
+    return (
+        f"screwgrasp sim run --sensor d415 --objects 0 --screws 0 --tasks {','.join(LOADED_TASKS)} "
+        f"--task-trials 20 --seed {seed} --no-evaluate --out out/numbers/loaded-{seed} --json"
+    )
+
+
+def _loaded_counts(run: CommandRun, task: str) -> tuple[int, int, int, int]:
+    """``(ours, centre, top_down, executed)`` successes of one loaded task in one run."""
+    row = run.raw["summary"]["by_task"][task]
+    return row["ours_success"], row["baseline_success"], row.get("top_down_success", 0), row["executed"]
+
+
+def _margin_met(run: CommandRun, task: str) -> bool:
+    ours, centre, top, n = _loaded_counts(run, task)
+    return n > 0 and ours - max(centre, top) >= LOADED_MARGIN * n - 1e-9
+
+
+def _loaded_line(runs: Sequence[CommandRun]) -> str:
+    parts = []
+    for task in LOADED_TASKS:
+        counts = [_loaded_counts(r, task) for r in runs]
+        ours, centre, top, n = (sum(c[i] for c in counts) for i in range(4))
+        parts.append(f"{task} {ours}/{n} vs centre {centre}/{n}, top-down {top}/{n}")
+    met = sum(_margin_met(r, t) for r in runs for t in LOADED_TASKS)
+    return "; ".join(parts) + f" (seeds 0 and 1; the +20-point bar met on {met} of {len(runs) * len(LOADED_TASKS)})"
+
+
+def loaded_tasks_table(doc: Mapping[str, Any]) -> str:
+    """docs/harness.md's table: per loaded task and seed, ours against both baselines, and the +20-point bar."""
+    runs = runs_of(doc, "loaded-tasks")
+    head = ["task", "seed", "ours", "centre baseline", "top-down baseline", "ours − best baseline", "+20 points"]
+    rows = []
+    for task in LOADED_TASKS:
+        for seed, run in enumerate(runs):
+            ours, centre, top, n = _loaded_counts(run, task)
+            gap = 100.0 * (ours - max(centre, top)) / n if n else 0.0
+            cells = [f"**{ours}/{n}**", f"{centre}/{n}", f"{top}/{n}", f"{gap:+.0f} points"]
+            rows.append([task, str(seed), *cells, "met" if _margin_met(run, task) else "**not met**"])
+    cmds = ", ".join(f"`{r.command}`" for r in runs)
+    align = ["---", "---:", "---:", "---:", "---:", "---:", "---"]
+    return "\n".join([*markdown_table(head, align, rows), "", cmds + "."])
+
+
 #: The registry's entries of this module.
 SEQUENCE_MEASUREMENTS = (
     Measurement(
@@ -153,6 +204,15 @@ SEQUENCE_MEASUREMENTS = (
         _sequence_tasks_line,
         read=read_sequence_study,
         fresh=("out/numbers/sequences-0", "out/numbers/sequences-1"),
+    ),
+    Measurement(
+        "loaded-tasks",
+        "loaded tasks with the D415 sensor: ours, the centre and the top-down baselines (20 each, seeds 0 and 1)",
+        tuple(_loaded_study(seed) for seed in (0, 1)),
+        500,
+        _loaded_line,
+        read=read_study,
+        fresh=("out/numbers/loaded-0", "out/numbers/loaded-1"),
     ),
     Measurement(
         "sequence-cost",
