@@ -358,10 +358,13 @@ def scorer_for(setup: PlanSetup, scorer: PairScorer, params: MetricParams) -> tu
     envelope = getattr(scorer, "envelope", None)
     if envelope is None:
         return scorer, None
+    by_parameter: dict[str, str] = {}  # one reason per parameter: its value in the first pair's {O}
     reasons: list[str] = []
     for fp in setup.faces:
-        reasons += envelope.parameter_violations(vars(fp.task_params(params)))
+        for reason in envelope.parameter_violations(vars(fp.task_params(params))):
+            by_parameter.setdefault(reason.split(" ", 1)[0], reason)
         reasons += envelope_violations(envelope, fp.faces.frame.extents, fp.screw, fp.env_points)
+    reasons = [*by_parameter.values(), *reasons]
     if not reasons:
         return scorer, None
     listed = "; ".join(dict.fromkeys(reasons))

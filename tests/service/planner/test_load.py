@@ -90,3 +90,14 @@ def test_a_resisting_torque_costs_every_grasp_exactly_itself(pivot):
         np.testing.assert_allclose(pa.matrix, pb.matrix)
         assert pa.certificate is not None and pb.certificate is not None
         assert pb.certificate.eta == pytest.approx(pa.certificate.eta - 0.2, abs=1e-6)
+
+
+def test_the_scorer_reason_names_each_load_parameter_once_over_every_face_pair(scorer):
+    # A 6 x 5 cm footprint: both pairs of vertical faces fit the hand, each pair with its own {O},
+    # where the centre of mass has other coordinates.
+    scene = sensor_scene(extents=(0.06, 0.05, 0.15), n=4000, noise=0.0005)
+    load = TaskLoad(mass=1.0, com=tuple(scene.truth.center + np.array([0.01, 0.005, -0.02])))
+    result = plan(scene.points, scene.truth.screw, PlanOptions(env_contacts=scene.truth.env, load=load), scorer=scorer)
+    assert len(result.contact_faces) >= 2
+    reason = result.scorer_reason or ""
+    assert reason.count("com = ") == 1 and reason.count("mass = ") == 1
