@@ -58,9 +58,16 @@ WALL_PUSH = 4.0
 _BASE_TASK = {"pour_heavy": "pour", "screw_resist": "screw", "pivot_wall": "pivot"}
 
 
+#: The narrowest footprint a loaded object may have, metres: containers, which stand under their
+#: contents (a 19 mm marker carrying a kilogram off its axis tips over; no one pours from it).
+MIN_FOOTPRINT = 0.04
+
+
 def eligible(spec: ObjectSpec, name: str) -> bool:
-    """Whether loaded task ``name`` makes sense for an object (boxes and cylinders tall enough)."""
+    """Whether loaded task ``name`` makes sense for an object (containers: boxes and cylinders tall enough)."""
     height = spec.extents[2]
+    if spec.grasp_width < MIN_FOOTPRINT:
+        return False
     if name == "pour_heavy":
         return spec.kind in ("box", "cylinder") and height >= 0.09
     if name == "screw_resist":

@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike
 from screwgrasp_client import GraspServiceError, PlanResult
 from screwgrasp_client.trials import make_trial, write_trial
 
+from screwmetric.errors import ScrewGraspError
 from screwmetric.geometry.obb import OrientedBox
 from sim_harness.baselines import BASELINES, baseline_order
 from sim_harness.camera import CameraConfig
@@ -93,6 +94,7 @@ class PlanClient(Protocol):
         include: Sequence[str] | None = None,
         rerank: int | None = None,
         screws: Any = None,
+        load: Any = None,
     ) -> PlanResult:
         """Plan grasps of a cloud for a task screw (or a sequence: ``screws``)."""
         ...
@@ -366,25 +368,22 @@ class Study:
                     cloud, box = self._place(scene, robot, spec)
                     for j in range(cfg.screws):
                         task = make_task("random", box, rng=self.rng)
-                        rec = self._trial(
-                            scene,
-                            robot,
-                            spec,
-                            cloud,
-                            task,
-                            f"{spec.name}-random-{cfg.seed}-{j:02d}",
-                            cfg.execute_random,
-                        )
+                        trial_id = f"{spec.name}-random-{cfg.seed}-{j:02d}"
+                        rec = self._trial(scene, robot, spec, cloud, task, trial_id, cfg.execute_random)
                         records.append(rec)
                         self.progress(progress_line(rec))
             for name in (t for t in (*EXECUTED_TASKS, *LOADED_TASKS) if t in cfg.tasks):
                 pool = [o for o in study_objects() if eligible(o, name)]
                 for i in range(cfg.task_trials):
                     spec = pool[i % len(pool)]
-                    cloud, task, load = self._place_task(scene, robot, spec, name)
                     trial_id = f"{spec.name}-{name}-{cfg.seed}-{i:02d}"
-                    baselines = BASELINES if load is not None else ("centre",)
-                    rec = self._trial(scene, robot, spec, cloud, task, trial_id, True, load=load, baselines=baselines)
+                    try:
+                        cloud, task, load = self._place_task(scene, robot, spec, name)
+                    except ScrewGraspError as exc:  # e.g. no view saw the object: this trial fails, not the study
+                        rec = TrialRecord(trial_id, spec.name, name, 0, 0.0, error=f"{exc.code}: {exc.message}")
+                    else:
+                        bases = BASELINES if load is not None else ("centre",)
+                        rec = self._trial(scene, robot, spec, cloud, task, trial_id, True, load=load, baselines=bases)
                     records.append(rec)
                     self.progress(progress_line(rec))
             for name in (t for t in SEQUENCE_TASKS if t in cfg.tasks):

@@ -152,3 +152,18 @@ def test_a_loaded_task_tells_our_plan_its_load_and_runs_both_baselines(base_url,
     row = summary.by_task["pour_heavy"]
     assert row["executed"] == 1 and "top_down_success" in row
     assert "baseline (top-down)" in (tmp_path / "summary.md").read_text()
+
+
+def test_a_trial_whose_object_cannot_be_captured_fails_alone(tmp_path, monkeypatch):
+    # A fault injected where the capture happens: each trial records the error, and the study goes on.
+    from sim_harness.errors import EmptyCloudError
+
+    def lost(self, scene, robot, spec, name):
+        raise EmptyCloudError("no view saw the object")
+
+    monkeypatch.setattr(Study, "_place_task", lost)
+    config = StudyConfig(objects=0, screws=0, tasks=("pivot", "pour_heavy"), task_trials=2, views=1)
+    summary = Study(_Recorder(None), tmp_path, config).run()
+    assert summary.trials == 4 and summary.executed == 0
+    assert [r.error for r in summary.records] == ["empty_cloud: no view saw the object"] * 4
+    assert summary.by_task["pour_heavy"]["plan_errors"] == 2
