@@ -44,8 +44,10 @@ from service.planner.scoring import NetworkScorer, PairScorer, SocpScorer
 from service.planner.sequence import (
     check_segments,
     grasp_runs,
+    joint_cuts,
     joint_plans,
     moved_pose,
+    run_region,
     score_segment,
     segment_motions,
     segment_setup,
@@ -166,8 +168,15 @@ def plan_sequence(
 
     def run_poses(a: int, b: int) -> tuple[list[FacePlan], float, list[GraspPose]]:
         if (a, b) not in found:
-            plans, cut = (scored[a].plans, scored[a].cut) if a == b else (joint_plans(scored, a, b), opts.threshold)
-            found[a, b] = (plans, cut, rank_poses(plans, cut, opts, setup.cloud.noise))
+            if a == b:
+                plans, cut = scored[a].plans, scored[a].cut
+                found[a, b] = (plans, cut, rank_poses(plans, cut, opts, setup.cloud.noise))
+            else:  # the joint region, widened where its cells give no pose (sequence.JOIN_CUTS)
+                plans = joint_plans(scored, a, b)
+                for cut in joint_cuts(opts.threshold):
+                    found[a, b] = (plans, cut, rank_poses(plans, cut, opts, setup.cloud.noise))
+                    if found[a, b][2]:
+                        break
         return found[a, b]
 
     runs = grasp_runs([s.region for s in scored], lambda a, b: bool(run_poses(a, b)[2]))
@@ -179,14 +188,14 @@ def plan_sequence(
     grasps = []
     for n, (a, b) in enumerate(runs):
         poses = list(result.poses) if n == 0 else run_poses(a, b)[2]
-        common = np.logical_and.reduce([np.concatenate([r.ravel() for r in scored[i].region]) for i in range(a, b + 1)])
+        common = run_region(scored, a, b, run_poses(a, b)[1])
         grasps.append(
             SequenceGrasp(
                 a,
                 b,
                 motions[a] @ frame,
                 None if n == len(runs) - 1 else motions[b + 1] @ frame,
-                int(np.count_nonzero(common)),
+                common,
                 tuple(moved_pose(p, motions[a]) for p in poses),
             )
         )

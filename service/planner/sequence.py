@@ -25,7 +25,12 @@ grasps come from extending each run as far as its regions keep a common cell: a 
 cannot be extended by one segment cannot be by more (a sub-run of a servable run is servable), so
 the greedy cut is optimal for splitting a sequence into consecutive runs. A run of one segment
 is that segment's plan as it stands (its scores, exact re-rank and poses). A run of several whose
-common cells give no pose (the hand collides or cannot reach there) is shortened from its end.
+common cells give no pose (the hand collides or cannot reach there, e.g. the shared cells lie by
+the table) first widens its region, the cells of joint score at least each of :data:`JOIN_CUTS`
+in turn (every segment still at least half its best), and is shortened from its end only when
+none gives a pose: a regrasp costs a set-down, a new capture and a new approach (in the harness's
+pour and return, plans with a regrasp succeeded 2 times in 15, those without 24 in 25), so the
+planner regrasps only where the segments' regions part or the hand cannot reach what they share.
 """
 
 from __future__ import annotations
@@ -50,6 +55,14 @@ Array = NDArray[np.float64]
 
 #: Gravity in {O} within this of the plan's (m/s^2) is the plan's: a turn about the vertical.
 GRAVITY_TOLERANCE = 1e-9
+#: The joint scores a run of segments widens its region to, in turn, when its common cells at the
+#: plan's threshold give no pose (module docstring); those above the plan's threshold are skipped.
+JOIN_CUTS = (0.6, 0.5)
+
+
+def joint_cuts(threshold: float) -> tuple[float, ...]:
+    """The region cuts a run of several segments tries, in order: ``threshold``, then the lower :data:`JOIN_CUTS`."""
+    return (threshold, *(c for c in JOIN_CUTS if c < threshold))
 
 
 def segment_motions(segments: Sequence[ScrewSegment]) -> list[Array]:
@@ -170,6 +183,16 @@ def joint_plans(segments: Sequence[ScoredSegment], first: int, last: int) -> lis
         joint = np.minimum.reduce([segments[i].relative[k] for i in range(first, last + 1)])
         out.append(fp.scored(joint).reranked(joint, np.full(joint.shape, np.nan)))
     return out
+
+
+def run_region(segments: Sequence[ScoredSegment], first: int, last: int, cut: float) -> int:
+    """The cells of a run's region: one segment's own, or those whose joint score reaches ``cut`` (occupied)."""
+    if first == last:
+        return int(sum(int(np.count_nonzero(r)) for r in segments[first].region))
+    joint = [fp.scores for fp in joint_plans(segments, first, last)]
+    return int(
+        sum(int(np.count_nonzero(fp.occupied & (j >= cut))) for fp, j in zip(segments[first].plans, joint, strict=True))
+    )
 
 
 def check_segments(segments: Sequence[ScrewSegment]) -> None:

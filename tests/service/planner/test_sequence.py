@@ -181,3 +181,27 @@ def test_a_run_without_a_pose_is_shortened_from_its_end():
     no_long = {(0, 3), (0, 2)}  # the hand reaches no common cell of these runs
     assert grasp_runs(regions, lambda a, b: (a, b) not in no_long) == [(0, 1), (2, 3)]
     assert grasp_runs(regions, lambda a, b: a == b) == [(0, 0), (1, 1), (2, 2), (3, 3)]
+
+
+def test_a_pour_and_return_widens_its_shared_cells_before_it_regrasps(scorer, monkeypatch):
+    """A juice box poured about its long axis and back: at the plan's threshold the two segments
+    share cells only by the table, where the hand cannot go; half of each segment's best is enough
+    for one grasp, so the planner keeps one instead of setting the box down on its side."""
+    import service.planner.sequence as sequence
+
+    ext = (0.063, 0.04, 0.105)
+    scene = sensor_scene(extents=ext, n=6000, noise=0.001, seed=0)
+    pour = screw_from_axis_point([1, 0, 0], scene.truth.center + np.array([0.0, 0.0, ext[2] / 2 + 0.02]))
+    segments = [ScrewSegment(pour, np.pi / 2), ScrewSegment(pour, -np.pi / 2)]
+    monkeypatch.setattr(sequence, "JOIN_CUTS", ())
+    strict = plan_sequence(scene.points, segments, scorer=scorer)
+    assert strict.sequence is not None and strict.sequence.regrasps == 1  # the case needs the widening
+    monkeypatch.undo()
+    seq = plan_sequence(scene.points, segments, scorer=scorer)
+    assert seq.sequence is not None and seq.sequence.single_grasp and seq.sequence.regrasps == 0
+    grasp = seq.sequence.grasps[0]
+    assert (grasp.first, grasp.last) == (0, 1) and grasp.poses
+    # Every pose's cell keeps at least half of each segment's best (its joint score), and the
+    # widening was needed: some pose lies below the plan's threshold.
+    scores = [p.score for p in seq.poses]
+    assert min(scores) >= sequence.JOIN_CUTS[-1] - 1e-12 and min(scores) < PlanOptions().threshold
