@@ -44,9 +44,9 @@ def test_model_info_json():
     result = runner.invoke(app, ["model", "info", "--json"])
     assert result.exit_code == 0, result.output
     body = json.loads(result.stdout)
-    assert body["default"] == "v3"
+    assert body["default"] == "v2"
     assert {"v1", "v2", "v3"} <= set(body["models"])
-    assert len(body["models"]["v3"]["sha256"]) == 64
+    assert all(len(body["models"][name]["sha256"]) == 64 for name in ("v1", "v2", "v3"))
 
 
 def test_model_eval_json_small():

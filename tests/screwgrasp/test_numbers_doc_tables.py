@@ -98,7 +98,7 @@ def _eval(family, groups, v1, v2, v3):
 
 
 def test_the_model_eval_table_and_its_sentences():
-    # One column per shipped model, the default (v3) in bold.
+    # One column per shipped model, the default (v2) in bold.
     runs = [
         _eval("v1", 5, (0.95, 1.0), (0.93, 1.0), (0.9, 0.875)),
         _eval("v2", 40, (0.25, 0.5), (0.85, 1.0), (0.8, 1.0)),
@@ -106,18 +106,18 @@ def test_the_model_eval_table_and_its_sentences():
     doc = _doc(**{"model-eval": runs})
     table = _region("docs/network.md", "model-eval-table", doc)
     assert "| `v1` Spearman / top-10 | `v2` Spearman / top-10 | `v3` Spearman / top-10 |" in table
-    assert "| v1 (pivots) | 5 (seed 7) | 5 | 0.9500 / 1.000 | 0.9300 / 1.000 | **0.9000** / 0.875 |" in table
-    row = "| v2 (every screw family) | 5 (seed 7) | 40 | 0.2500 / 0.500 | 0.8500 / 1.000 | **0.8000** / 1.000 |"
+    assert "| v1 (pivots) | 5 (seed 7) | 5 | 0.9500 / 1.000 | **0.9300** / 1.000 | 0.9000 / 0.875 |" in table
+    row = "| v2 (every screw family) | 5 (seed 7) | 40 | 0.2500 / 0.500 | **0.8500** / 1.000 | 0.8000 / 1.000 |"
     assert row in table
     assert _region("docs/network.md", "model-eval-v1-random", doc) == "poorly (Spearman 0.250)"
-    assert _region("docs/network.md", "model-eval-pivots", doc) == "costs a little on pivots (0.9000 against 0.9500)"
+    assert _region("docs/network.md", "model-eval-pivots", doc) == "costs a little on pivots (0.9300 against 0.9500)"
     runs = [
         _eval("v1", 5, (0.5, 1.0), (0.6, 1.0), (0.75, 1.0)),
         _eval("v2", 40, (-0.01, 0.5), (0.9, 1.0), (0.8, 1.0)),
     ]
     doc = _doc(**{"model-eval": runs})
     assert _region("docs/network.md", "model-eval-v1-random", doc) == "no better than chance (Spearman -0.010)"
-    assert _region("docs/network.md", "model-eval-pivots", doc) == "costs nothing on pivots (0.7500 against 0.5000)"
+    assert _region("docs/network.md", "model-eval-pivots", doc) == "costs nothing on pivots (0.6000 against 0.5000)"
 
 
 def test_the_network_table():
