@@ -12,7 +12,9 @@ cylinders and models):
   more with the region widened to :data:`WIDE_THRESHOLD`), execute and measure
   (:func:`~sim_harness.execute.execute_task`); then put the world back and do the same with the
   task-agnostic baseline — the feasible pose nearest the box centre among every pose the service
-  finds (threshold 0.001, up to 200 poses).
+  finds (threshold 0.001, up to 200 poses);
+* **loaded tasks** (:mod:`sim_harness.loaded_tasks`): the same with the object carrying its load,
+  our plan told of it, and the top-down baseline (:mod:`sim_harness.baselines`) as well.
 
 What the service gets is what a robot would send: each capture goes through the depth sensor
 model ``StudyConfig.sensor`` (``d415`` by default, :mod:`sim_harness.sensor`), and the merged
@@ -112,7 +114,7 @@ def study_objects(n: int | None = None) -> list[ObjectSpec]:
 
 
 def eligible(spec: ObjectSpec, task: str) -> bool:
-    """Whether ``task`` makes sense for an object: pivots for boxes, pouring and screwing for tall objects."""
+    """Whether ``task`` suits an object: pivots boxes, pours and screws tall ones, loads containers."""
     if task in LOADED_TASKS:
         return loaded_eligible(spec, task)
     height = spec.extents[2]
@@ -318,10 +320,7 @@ class Study:
         task: Task,
         name: str,
     ) -> dict[str, Any]:
-        """Baseline ``name`` (:mod:`sim_harness.baselines`) from the world's saved ``start`` (state, arm).
-
-        Its poses come from a wide plan of the same screw without the load: the baselines are task-agnostic.
-        """
+        """Baseline ``name`` (:mod:`sim_harness.baselines`) from ``start``: a wide plan without the load."""
         state, q_home = start
         scene.restore_state(state)
         robot.set_joint_positions(q_home, opening=MAX_OPENING)

@@ -12,13 +12,16 @@ class StudyConfig:
     Attributes:
         objects: Objects for the random-screw protocol (40 in the paper's).
         screws: Random screws per object (10 in the paper's).
-        tasks: Which of ``random``, ``pivot``, ``pour``, ``screw`` to run.
-        task_trials: Executed trials per task (pivot, pour, screw).
+        tasks: Which of ``random``, ``pivot``, ``pour``, ``screw``, the loaded tasks
+            (:data:`~sim_harness.loaded_tasks.LOADED_TASKS`) and the sequences
+            (:data:`~sim_harness.sequences.SEQUENCE_TASKS`) to run.
+        task_trials: Executed trials per executed, loaded or sequence task.
         seed: Seed of placements and screws.
         views: Camera viewpoints per capture (1 to 3).
         voxel: Voxel edge of the decimation of the cloud sent to the service (one measured point
             per voxel), metres.
-        baseline: Also execute the task-agnostic baseline on every executed trial.
+        baseline: Also execute the task-agnostic baselines on every executed trial (the centre one;
+            on loaded tasks the top-down one too).
         execute_random: Execute the random-screw trials as well (a lift and a 60 degree turn).
         max_poses: Poses asked of the service for our grasp.
         sensor: Depth sensor model of the captures, ``d415`` or ``ideal``.
