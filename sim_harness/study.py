@@ -59,7 +59,7 @@ from sim_harness.scene import DEFAULT_OBJECT_XY, SETTLE_STEPS, Scene
 from sim_harness.sensor import sensor_model
 from sim_harness.sequences import SEQUENCE_TASKS, sequence_trial
 from sim_harness.sequences import eligible as sequence_eligible
-from sim_harness.study_config import StudyConfig
+from sim_harness.study_config import EXECUTED_TASKS, StudyConfig
 from sim_harness.summary import StudySummary, TrialRecord, progress_line, summarise, to_markdown
 from sim_harness.tasks import Task, make_task
 
@@ -77,8 +77,6 @@ __all__ = [
     "summarise",
     "to_markdown",
 ]
-
-EXECUTED_TASKS = ("pivot", "pour", "screw")
 
 
 class PlanClient(Protocol):

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from screwmetric.errors import InvalidInputError
+
+#: The single executed tasks (:mod:`sim_harness.tasks`).
+EXECUTED_TASKS = ("pivot", "pour", "screw")
+
 
 @dataclass(frozen=True)
 class StudyConfig:
@@ -41,3 +46,14 @@ class StudyConfig:
     max_poses: int = 50
     sensor: str = "d415"
     rerank: int | None = None
+
+    def __post_init__(self) -> None:
+        from sim_harness.loaded_tasks import LOADED_TASKS
+        from sim_harness.sequences import SEQUENCE_TASKS
+
+        known = ("random", *EXECUTED_TASKS, *LOADED_TASKS, *SEQUENCE_TASKS)
+        unknown = [t for t in self.tasks if t not in known]
+        if unknown:
+            raise InvalidInputError(
+                f"unknown task {', '.join(map(repr, unknown))}; use some of {', '.join(known)}", field="tasks"
+            )

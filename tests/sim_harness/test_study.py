@@ -116,6 +116,13 @@ def test_an_unknown_sensor_is_refused(tmp_path):
     assert result.exit_code == 2 and json.loads(result.stdout)["error"]["field"] == "sensor"
 
 
+def test_an_unknown_task_is_refused_not_skipped(tmp_path):
+    with pytest.raises(InvalidInputError, match="'pivit'.*pour_heavy"):
+        StudyConfig(tasks=("random", "pivit"))
+    result = CliRunner().invoke(app, ["sim", "run", "--tasks", "pour,heavy_pour", "--out", str(tmp_path), "--json"])
+    assert result.exit_code == 2 and json.loads(result.stdout)["error"]["field"] == "tasks"
+
+
 class _Recorder:
     """A client that records each plan's keyword options and passes the call on."""
 
