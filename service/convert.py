@@ -5,6 +5,7 @@ from __future__ import annotations
 import base64
 import binascii
 from collections.abc import Iterable, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -155,6 +156,8 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Task, PlanOptions]:
         env_contacts=_env_contacts(params.env_contacts),
         load=None if params.load is None else _load_to_domain(params.load),
     )
+    if params.contact is not None:
+        options = replace(options, params=replace(options.params, **params.contact.model_dump()))
     return task, options
 
 

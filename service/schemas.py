@@ -1,99 +1,31 @@
 """Wire schemas (pydantic) of the requests and responses the service and the CLI accept.
 
 These are the JSON bodies; domain types live in :mod:`screwmetric`. Unknown fields are refused
-(DESIGN.md section 9). Frames: everything in a metric request is in the object frame {O}.
+(DESIGN.md section 9). Frames: everything in a metric request is in the object frame {O}. The
+shared base is :mod:`service.wire_base`, the metric endpoint's schemas :mod:`service.metric_schemas`
+(both re-exported here).
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
-from screwmetric.socp.problem import MetricParams
+from service.metric_schemas import EnvForceOut, FingerForceOut, ForcesOut, MetricRequest, MetricResponse
+from service.wire_base import DEFAULTS as _DEFAULTS
+from service.wire_base import EnvContactIn, Vec3, WireModel
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-
-_DEFAULTS = MetricParams()
-
-
-class WireModel(BaseModel):
-    """Base of every wire model: unknown fields are an error, values are not coerced from strings."""
-
-    model_config = ConfigDict(extra="forbid", strict=False, allow_inf_nan=False)
-
-
-class EnvContactIn(WireModel):
-    """One environment point contact (e.g. an end of a pivot edge on the table)."""
-
-    point: Vec3 = Field(description="Contact point e_k in {O}, metres.")
-    normal: Vec3 = Field(description="Inward unit normal v_k (into the object), in {O}.")
-
-
-class MetricRequest(WireModel):
-    """``POST /v1/metric`` and ``screwgrasp metric --request FILE``: one grasp to evaluate."""
-
-    c1: Vec3 = Field(description="Finger 1 contact in {O}, metres.")
-    n1: Vec3 = Field(description="Inward unit normal at c1.")
-    c2: Vec3 = Field(description="Finger 2 contact in {O}, metres.")
-    n2: Vec3 = Field(description="Inward unit normal at c2.")
-    l: Vec3 = Field(description="Unit task-screw direction in {O}.")
-    env: list[EnvContactIn] = Field(default_factory=list, description="Environment point contacts.")
-    mu: float = Field(_DEFAULTS.mu, gt=0, description="Finger friction coefficient.")
-    mu_env: float = Field(_DEFAULTS.mu_env, gt=0, description="Environment friction coefficient.")
-    e_r: float = Field(_DEFAULTS.e_r, gt=0, description="Soft-finger torsion radius, metres.")
-    f_max: float = Field(_DEFAULTS.f_max, gt=0, description="Largest normal force per finger, N.")
-    mass: float = Field(_DEFAULTS.mass, ge=0, description="Object mass, kg.")
-    gravity: Vec3 = Field(default_factory=lambda: list(_DEFAULTS.gravity), description="Gravity in {O}, m/s^2.")
-    com: Vec3 = Field(default_factory=lambda: list(_DEFAULTS.com), description="Centre of mass in {O}, metres.")
-    external_force: Vec3 = Field(
-        default_factory=lambda: list(_DEFAULTS.external_force),
-        description="Task load: the force the world applies to the object, N, in {O}.",
-    )
-    external_torque: Vec3 = Field(
-        default_factory=lambda: list(_DEFAULTS.external_torque),
-        description="The load's moment about {O}'s origin, N m (e.g. -tau_r l for a resisting screw).",
-    )
-    solver: Literal["fast", "reference"] = Field("fast", description="Fast conic path or the cvxpy reference.")
-
-
-class FingerForceOut(WireModel):
-    """Wrench of one finger at the optimum, in {O}."""
-
-    force: Vec3 = Field(description="Contact force F_i, N.")
-    normal_force: float = Field(description="Normal component f_i, N.")
-    torsion: float = Field(description="Torsion tau_i about the inward normal, N m.")
-
-
-class EnvForceOut(WireModel):
-    """Force of one environment contact at the optimum, in {O}."""
-
-    force: Vec3 = Field(description="Contact force G_k, N.")
-
-
-class ForcesOut(WireModel):
-    """All contact wrenches at the optimum."""
-
-    fingers: list[FingerForceOut]
-    env: list[EnvForceOut]
-
-
-class MetricResponse(WireModel):
-    """The metric of one grasp: eta (N m), the solver status and the contact wrenches."""
-
-    eta: float | None = Field(
-        description="Largest net moment about l while holding the object, N m; null unless feasible."
-    )
-    status: Literal[
-        "optimal",
-        "optimal_inaccurate",
-        "infeasible",
-        "infeasible_inaccurate",
-        "unbounded",
-        "max_iterations",
-        "numerical_error",
-    ]
-    forces: ForcesOut | None
+__all__ = [
+    "EnvContactIn",
+    "EnvForceOut",
+    "FingerForceOut",
+    "ForcesOut",
+    "MetricRequest",
+    "MetricResponse",
+    "Vec3",
+    "WireModel",
+]
 
 
 # --- planning --------------------------------------------------------------------------------
@@ -130,6 +62,15 @@ class LoadIn(WireModel):
     force: Vec3 = Field(default_factory=lambda: [0.0] * 3, description="Force on the object in the task, N.")
     point: Vec3 | None = Field(None, description="Where the force acts, metres (default: the centre of mass).")
     torque: Vec3 = Field(default_factory=lambda: [0.0] * 3, description="A pure torque (e.g. -tau_r l), N m.")
+
+
+class ContactIn(WireModel):
+    """The metric's contact model: what the fingers and the table can do (defaults: DESIGN.md's)."""
+
+    mu: float = Field(_DEFAULTS.mu, gt=0, description="Finger-object friction coefficient.")
+    mu_env: float = Field(_DEFAULTS.mu_env, gt=0, description="Object-environment (table) friction coefficient.")
+    e_r: float = Field(_DEFAULTS.e_r, gt=0, description="Soft-finger torsion radius, metres.")
+    f_max: float = Field(_DEFAULTS.f_max, gt=0, description="Largest normal force per finger (the grasp force), N.")
 
 
 class GripperIn(WireModel):
@@ -204,6 +145,12 @@ class PlanParams(WireModel):
         None,
         description="The object's mass, centre of mass and task load (default: 0.5 kg at the box centre, no load); "
         "a plan with one is scored by the exact SOCP.",
+    )
+    contact: ContactIn | None = Field(
+        None,
+        description="The metric's contact model (finger and table friction, torsion radius, the grasp force; "
+        "default: DESIGN.md's 0.3, 0.4, 0.01 m, 30 N); outside the network's training envelope the plan is "
+        "scored by the exact SOCP.",
     )
 
 

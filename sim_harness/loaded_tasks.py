@@ -19,7 +19,8 @@ object's mass and centre of mass, the task's force and torque):
 
 The task wrench acts from the closing of the fingers to the end of the motion (``Scene.engaged_load``);
 the contents from the placement on. The same load acts on ours and on both baselines; only our plan
-is told of it (the baselines are task-agnostic).
+is told of it (the baselines are task-agnostic), with the hand's contact model
+(:func:`hand_contact`: the friction the simulation really has and the force the hand closes with).
 """
 
 from __future__ import annotations
@@ -30,8 +31,11 @@ from typing import Any, cast
 import numpy as np
 
 from screwmetric.geometry.obb import OrientedBox
+from sim_harness.execute import GRASP_FORCE
+from sim_harness.gripper import FINGER_FRICTION
 from sim_harness.loads import ObjectLoad
 from sim_harness.objects import ObjectSpec
+from sim_harness.scene import TABLE_FRICTION
 from sim_harness.tasks import Task, TaskName, make_task
 
 LOADED_TASKS = ("pour_heavy", "screw_resist", "pivot_wall")
@@ -81,6 +85,20 @@ def contents_mass(name: str, body_mass: float) -> float:
     """What loaded task ``name``'s object carries on top of its own ``body_mass``, kg."""
     total = {"pour_heavy": POUR_MASS, "screw_resist": SCREW_MASS, "pivot_wall": PIVOT_MASS}[name]
     return max(total - body_mass, MIN_CONTENTS)
+
+
+def hand_contact(spec: ObjectSpec) -> dict[str, float]:
+    """The plan's ``contact``: the simulated hand and table as the metric should see them.
+
+    The finger pads' and the table's coefficients are 1.0, and PyBullet multiplies a pair's
+    coefficients, so both frictions are the object's own; the hand closes with
+    :data:`~sim_harness.execute.GRASP_FORCE` newtons. The torsion radius stays the metric's.
+    """
+    return {
+        "mu": spec.lateral_friction * FINGER_FRICTION,
+        "mu_env": spec.lateral_friction * TABLE_FRICTION,
+        "f_max": GRASP_FORCE,
+    }
 
 
 def loaded_task(name: str, box: OrientedBox, T_base_body: Any, end: int, body_mass: float) -> tuple[Task, ObjectLoad]:

@@ -49,7 +49,7 @@ from sim_harness.camera import CameraConfig
 from sim_harness.capture import PartialCloud, capture_object_cloud
 from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_task, first_feasible
 from sim_harness.ground_truth import true_object_box
-from sim_harness.loaded_tasks import LOADED_TASKS, loaded_task
+from sim_harness.loaded_tasks import LOADED_TASKS, hand_contact, loaded_task
 from sim_harness.loaded_tasks import eligible as loaded_eligible
 from sim_harness.objects import CATALOGUE, ObjectSpec
 from sim_harness.panda import MAX_OPENING
@@ -95,6 +95,7 @@ class PlanClient(Protocol):
         rerank: int | None = None,
         screws: Any = None,
         load: Any = None,
+        contact: Any = None,
     ) -> PlanResult:
         """Plan grasps of a cloud for a task screw (or a sequence: ``screws``)."""
         ...
@@ -178,10 +179,11 @@ class Study:
     def _place_task(
         self, scene: Scene, robot: PandaRobot, spec: ObjectSpec, name: str
     ) -> tuple[PartialCloud, Task, dict[str, Any] | None]:
-        """Place ``spec`` for executed task ``name``: the cloud, the task on the true box, the plan's ``load``.
+        """Place ``spec`` for executed task ``name``: the cloud, the task on the true box, the plan's load.
 
         A loaded task's load (:mod:`sim_harness.loaded_tasks`) is set on the object as it is placed,
-        and the object settles under it before the capture.
+        and the object settles under it before the capture; the plan is told the load and the hand's
+        contact model (``{"load", "contact"}``, :func:`~sim_harness.loaded_tasks.hand_contact`).
         """
         if name not in LOADED_TASKS:
             cloud, box = self._place(scene, robot, spec)
@@ -192,7 +194,8 @@ class Study:
         scene.step(SETTLE_STEPS)  # the contents' weight on the object as it lies
         cloud, box = self.capture(scene, robot)
         task, scene.object_load = loaded_task(name, box, scene.object_pose(), end, spec.mass)
-        return cloud, task, scene.object_load.request_load(scene.object_pose(), spec.mass)
+        told = {"load": scene.object_load.request_load(scene.object_pose(), spec.mass), "contact": hand_contact(spec)}
+        return cloud, task, told
 
     def capture(self, scene: Scene, robot: PandaRobot) -> tuple[PartialCloud, OrientedBox]:
         """The object where it lies, through the sensor: the cloud and the true box."""
@@ -243,10 +246,10 @@ class Study:
         trial_id: str,
         execute: bool,
         *,
-        load: dict[str, Any] | None = None,
+        loaded: dict[str, Any] | None = None,
         baselines: tuple[str, ...] = ("centre",),
     ) -> TrialRecord:
-        loaded: dict[str, Any] = {} if load is None else {"load": load}
+        loaded = loaded or {}
         try:
             plan, plan_ms = self._plan(cloud, task, max_poses=self.config.max_poses, **loaded)
         except GraspServiceError as exc:
@@ -291,8 +294,7 @@ class Study:
             meta.update(baseline_success=bool(base["success"]), baseline_outcome=base)
         if top_down is not None:
             meta.update(top_down_success=bool(top_down["success"]), top_down_outcome=top_down)
-        if load is not None:
-            meta.update(load=load)
+        meta.update(loaded)
         self._write(trial_id, spec, cloud, task, plan, meta)
         if self.recording is not None:
             self.recording.trial(trial_id, cloud, task, plan.region_indices, plan.region_scores, grasp, ours)
@@ -375,12 +377,12 @@ class Study:
                     spec = pool[i % len(pool)]
                     trial_id = f"{spec.name}-{name}-{cfg.seed}-{i:02d}"
                     try:
-                        cloud, task, load = self._place_task(scene, robot, spec, name)
+                        cloud, task, told = self._place_task(scene, robot, spec, name)
                     except ScrewGraspError as exc:  # e.g. no view saw the object: this trial fails, not the study
                         rec = TrialRecord(trial_id, spec.name, name, 0, 0.0, error=f"{exc.code}: {exc.message}")
                     else:
-                        bases = BASELINES if load is not None else ("centre",)
-                        rec = self._trial(scene, robot, spec, cloud, task, trial_id, True, load=load, baselines=bases)
+                        bases = BASELINES if told is not None else ("centre",)
+                        rec = self._trial(scene, robot, spec, cloud, task, trial_id, True, loaded=told, baselines=bases)
                     records.append(rec)
                     self.progress(progress_line(rec))
             for name in (t for t in SEQUENCE_TASKS if t in cfg.tasks):

@@ -65,7 +65,7 @@ def plan_fields(options: dict[str, Any]) -> dict[str, Any]:
     for key in _VECTOR_OPTIONS:
         if options.get(key) is not None:
             options[key] = _vec(options[key], 3, key)
-    for key in ("gripper", "load"):  # JSON objects; vectors (lists, tuples, arrays) as lists of floats
+    for key in ("gripper", "load", "contact"):  # JSON objects; vectors (lists, tuples, arrays) as lists of floats
         if options.get(key) is not None:
             options[key] = {
                 k: v if v is None or isinstance(v, str | bool | int | float) else [float(x) for x in v]
@@ -270,6 +270,7 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         gripper: Mapping[str, Any] | None = None,
         screws: Sequence[Mapping[str, Any]] | None = None,
         load: Mapping[str, Any] | None = None,
+        contact: Mapping[str, Any] | None = None,
     ) -> PlanResult:
         """Plan grasps of one object's cloud (N, 3) for a task screw (axis + point, or l + m).
 
@@ -282,10 +283,10 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         service conditions the cloud; :attr:`PlanResult.cloud` reports what it kept and removed.
         ``gripper`` overrides fields of the default Franka Panda hand (``{"max_opening": 0.085}``).
         ``rerank``: how many of the network's best cells the service solves by the exact SOCP and
-        tries first (each pose of them carries :attr:`Pose.eta`); ``None`` leaves the service's
-        default (32), ``0`` keeps the network's order alone.
+        tries first (their poses carry :attr:`Pose.eta`; ``0``: the network's order alone).
         ``load``: the object's ``mass`` (kg), ``com``, and a task load, ``force`` (N) at ``point``
-        and ``torque`` (N m), request frame; scored by the exact SOCP (``scorer_reason`` says so).
+        and ``torque`` (N m), request frame; ``contact``: the metric's ``mu``, ``mu_env``, ``e_r`` (m),
+        ``f_max`` (the grasp force, N); either scored by the exact SOCP (``scorer_reason`` says so).
         ``include`` names the heavy parts of the answer to add (it is lean by default): ``grid``
         (every cell), ``region_points`` (:attr:`PlanResult.region_indices` and
         :attr:`PlanResult.region_scores`), ``point_scores`` (:attr:`PlanResult.point_scores`).

@@ -53,7 +53,7 @@ EnvOpt = Annotated[
 
 
 def _json_object(text: str, flag: str, field: str) -> dict[str, Any]:
-    """A flag's JSON object (``--gripper``, ``--load``)."""
+    """A flag's JSON object (``--gripper``, ``--load``, ``--contact``)."""
     import json
 
     from screwmetric.errors import InvalidInputError
@@ -163,6 +163,13 @@ def plan(
             "(request frame; fields mass, com, force, point, torque).",
         ),
     ] = None,
+    contact: Annotated[
+        str | None,
+        typer.Option(
+            "--contact",
+            help='The metric\'s contact model, as JSON: \'{"mu": 0.5, "f_max": 40}\' (fields mu, mu_env, e_r, f_max).',
+        ),
+    ] = None,
     model: Annotated[str, typer.Option("--model", help="Shipped network for the network scorer.")] = DEFAULT_MODEL,
     as_json: Annotated[bool, typer.Option("--json", help="Print exactly the HTTP response body.")] = False,
     rerun: Annotated[Path | None, typer.Option("--rerun", help="Write a Rerun recording (.rrd).")] = None,
@@ -188,6 +195,7 @@ def plan(
             "frame_id": frame_id,
             **({} if gripper is None else {"gripper": _json_object(gripper, "--gripper", "gripper")}),
             **({} if load is None else {"load": _json_object(load, "--load", "load")}),
+            **({} if contact is None else {"contact": _json_object(contact, "--contact", "contact")}),
             **({} if screws is None else {"screws": _screws(screws)}),
         }
         params = _params(screw_axis, screw_point, up, env_contact, object_hint, cloud_filter, segment, **flags)

@@ -38,7 +38,7 @@ _VECTOR_KEYS = plan_option_names("vector")
 _SCALAR_KEYS = plan_option_names("scalar")
 _LIST_KEYS = plan_option_names("list")
 #: Plan fields given as JSON (an object; the sequence's list of segments).
-_OBJECT_KEYS = {"gripper", "screws", "load"}
+_OBJECT_KEYS = {"gripper", "screws", "load", "contact"}
 
 
 async def read_body(request: Request, max_bytes: int) -> bytes:

@@ -475,3 +475,22 @@ def test_a_load_travels_on_every_transport(server):
     for r in results[1:]:
         for a, b in zip(results[0].poses, r.poses, strict=True):
             np.testing.assert_allclose(a.matrix, b.matrix, atol=1e-6)
+
+
+def test_a_contact_model_travels_on_every_transport(server):
+    """A stronger grip (f_max 60 N) over binary, JSON and gRPC: outside the network's envelope, so exact."""
+    scene = box_scene(n=3000, seed=6, noise=0.001)
+    points = scene.points.astype(np.float32)
+    env = [(e.point, e.normal) for e in scene.env]
+    args = dict(
+        screw_axis=scene.screw.l, screw_point=scene.edge_mid, env_contacts=env, max_poses=3, contact={"f_max": 60.0}
+    )
+    with GraspClient(server.url) as binary, GraspClient(server.url, encoding="json") as as_json:
+        results = [binary.plan(points, **args), as_json.plan(points, **args)]
+    with GrpcGraspClient(server.grpc) as grpc_client:
+        results.append(grpc_client.plan(points, **args))
+    for r in results:
+        assert r.scorer == "socp" and "f_max" in (r.scorer_reason or "")
+    for r in results[1:]:
+        for a, b in zip(results[0].poses, r.poses, strict=True):
+            np.testing.assert_allclose(a.matrix, b.matrix, atol=1e-6)

@@ -253,3 +253,16 @@ def test_plan_a_sequence_from_a_screws_file(real_clouds_dir, tmp_path):
     file.write_text("{}")
     bad = runner.invoke(app, ["plan", str(path), "--screws", str(file), "--json"])
     assert bad.exit_code == 2 and json.loads(bad.stdout)["error"]["field"] == "screws"
+
+
+def test_plan_takes_a_load_and_a_contact_model_as_json(real_clouds_dir):
+    """``--load`` and ``--contact`` reach the plan: exact, the reason naming each; a bad field is refused by name."""
+    path = real_clouds_dir / "cheezit_cracker_box.ply"
+    flags = ["--load", '{"mass": 0.9}', "--contact", '{"f_max": 45, "mu": 0.45}', "--max-poses", "2", "--json"]
+    result = runner.invoke(app, ["plan", str(path), *pivot_args(path), *flags])
+    assert result.exit_code == 0, result.output
+    body = json.loads(result.stdout)
+    assert body["scorer"] == "socp"
+    assert all(name in body["scorer_reason"] for name in ("mass", "f_max"))
+    bad = runner.invoke(app, ["plan", str(path), *pivot_args(path), "--contact", '{"grip": 45}', "--json"])
+    assert bad.exit_code == 2 and json.loads(bad.stdout)["error"]["field"].startswith("contact")

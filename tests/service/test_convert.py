@@ -87,6 +87,21 @@ def test_cloud_options_reach_plan_options_from_json():
     assert isinstance(options.object_hint, tuple)
 
 
+def test_a_contact_model_reaches_the_plan_s_metric_parameters_and_nothing_else():
+    from service.convert import plan_params_to_domain
+    from service.planner.types import PlanOptions
+    from service.schemas import PlanRequest
+
+    body = {**PLAN, "contact": {"mu": 0.5, "f_max": 40.0}}
+    _, options = plan_params_to_domain(PlanRequest.model_validate_json(json.dumps(body)))
+    assert options.params == MetricParams(mu=0.5, f_max=40.0)  # the others keep DESIGN.md's
+    assert options == PlanOptions(params=MetricParams(mu=0.5, f_max=40.0))
+    with pytest.raises(pydantic.ValidationError, match="f_max"):
+        PlanRequest.model_validate({**PLAN, "contact": {"f_max": -1.0}})
+    with pytest.raises(pydantic.ValidationError, match="grip"):
+        PlanRequest.model_validate({**PLAN, "contact": {"grip": 40.0}})
+
+
 @pytest.mark.parametrize(
     ("extra", "field"),
     [

@@ -47,6 +47,7 @@ QUERY = [
     ("gripper", '{"max_opening": 0.085}'),
     ("screws", '[{"axis": [0, 0, 1], "point": [0.5, 0.1, 0], "angle": 0.5}]'),
     ("load", '{"mass": 1.2, "torque": [0, 0, -0.3]}'),
+    ("contact", '{"mu": 0.5, "f_max": 40}'),
 ]
 
 
@@ -59,6 +60,7 @@ def test_every_plan_option_has_its_query_parameter():
     assert params.gripper.max_opening == 0.085
     assert params.screws is not None and params.screws[0].angle == 0.5
     assert params.load is not None and params.load.mass == 1.2 and params.load.torque == [0, 0, -0.3]
+    assert params.contact is not None and (params.contact.mu, params.contact.f_max) == (0.5, 40.0)
 
 
 @pytest.mark.parametrize("client", [GraspClient, AsyncGraspClient])

@@ -15,7 +15,7 @@ from screwmetric.errors import InvalidInputError
 from service.worker.trial import list_trials, read_trial
 from sim_harness.camera import CameraConfig
 from sim_harness.capture import capture_object_cloud
-from sim_harness.execute import execute_task, first_feasible
+from sim_harness.execute import GRASP_FORCE, execute_task, first_feasible
 from sim_harness.ground_truth import true_object_box
 from sim_harness.objects import get_object
 from sim_harness.robot import PandaRobot
@@ -117,7 +117,7 @@ def test_an_unknown_sensor_is_refused(tmp_path):
 
 
 def test_an_unknown_task_is_refused_not_skipped(tmp_path):
-    with pytest.raises(InvalidInputError, match="'pivit'.*pour_heavy"):
+    with pytest.raises(InvalidInputError, match=r"'pivit'.*pour_heavy"):
         StudyConfig(tasks=("random", "pivit"))
     result = CliRunner().invoke(app, ["sim", "run", "--tasks", "pour,heavy_pour", "--out", str(tmp_path), "--json"])
     assert result.exit_code == 2 and json.loads(result.stdout)["error"]["field"] == "tasks"
@@ -150,11 +150,15 @@ def test_a_loaded_task_tells_our_plan_its_load_and_runs_both_baselines(base_url,
     # Our plan carries the whole object's mass (body and contents) and its shifted centre of mass.
     assert ours["load"]["mass"] == pytest.approx(POUR_MASS)
     assert "force" not in ours["load"]
+    # ... and the hand as the simulation has it: the object's friction (the pads' and the table's are
+    # 1.0), the force the hand closes with.
+    assert ours["contact"]["f_max"] == GRASP_FORCE and ours["contact"]["mu"] == ours["contact"]["mu_env"]
     # The widened plan (if any) is ours too; the last two plans are the baselines', told nothing.
-    assert [("load" in c) for c in rest[-2:]] == [False, False]
+    assert [("load" in c or "contact" in c) for c in rest[-2:]] == [False, False]
     assert all(c["threshold"] == 1e-3 for c in rest[-2:])
     trial = read_trial(list_trials(tmp_path / "trials")[0])
     assert trial.task == "pour_heavy" and trial.meta["load"] == ours["load"]
+    assert trial.meta["contact"] == ours["contact"]
     assert {"baseline_outcome", "top_down_outcome"} <= set(trial.meta)
     row = summary.by_task["pour_heavy"]
     assert row["executed"] == 1 and "top_down_success" in row

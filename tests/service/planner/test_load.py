@@ -101,3 +101,27 @@ def test_the_scorer_reason_names_each_load_parameter_once_over_every_face_pair(s
     assert len(result.contact_faces) >= 2
     reason = result.scorer_reason or ""
     assert reason.count("com = ") == 1 and reason.count("mass = ") == 1
+
+
+def test_a_stronger_grip_is_exact_certified_by_the_reference_and_never_worse(pivot, scorer):
+    """``params.f_max`` 60 N (a plan's ``contact``): outside the envelope, so exact; each pose's
+    certificate is the cvxpy reference's at 60 N, and at least the reference's at the default 30 N
+    at the same contacts (raising the force limit only relaxes the SOCP)."""
+    truth = pivot.truth
+    strong = MetricParams(f_max=60.0)
+    opts = PlanOptions(env_contacts=truth.env, params=strong, certify=True, max_poses=4)
+    result = plan(pivot.points, truth.screw, opts, scorer=scorer)
+    assert result.scorer == "socp" and "f_max" in (result.scorer_reason or "")
+    for pose in result.poses[:4]:
+        face = result.contact_faces[pose.faces]
+        to_object = np.linalg.inv(face.frame.transform())
+        contacts = transform_points(to_object, pose.contacts)
+        env = transform_points(to_object, np.array([e.point for e in truth.env]))
+        env_n = np.array([e.normal for e in truth.env]) @ to_object[:3, :3].T
+        inst = make_instance(
+            contacts[0], [0, 1, 0], contacts[1], [0, -1, 0], to_object[:3, :3] @ truth.screw.l, env, env_n
+        )
+        at_60, at_30 = solve_reference(inst, strong), solve_reference(inst, MetricParams())
+        assert pose.certificate is not None and pose.certificate.eta is not None and at_60.eta is not None
+        assert pose.certificate.eta == pytest.approx(at_60.eta, abs=1e-6)
+        assert at_30.eta is None or at_60.eta >= at_30.eta - 1e-6
