@@ -188,7 +188,8 @@ def plan_sequence(
     grasps = []
     for n, (a, b) in enumerate(runs):
         poses = list(result.poses) if n == 0 else run_poses(a, b)[2]
-        common = run_region(scored, a, b, run_poses(a, b)[1])
+        run_plans, run_cut, _ = run_poses(a, b)
+        common = run_region(scored, a, b, run_plans, run_cut)
         grasps.append(
             SequenceGrasp(
                 a,

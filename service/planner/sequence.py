@@ -185,14 +185,15 @@ def joint_plans(segments: Sequence[ScoredSegment], first: int, last: int) -> lis
     return out
 
 
-def run_region(segments: Sequence[ScoredSegment], first: int, last: int, cut: float) -> int:
-    """The cells of a run's region: one segment's own, or those whose joint score reaches ``cut`` (occupied)."""
+def run_region(segments: Sequence[ScoredSegment], first: int, last: int, plans: Sequence[FacePlan], cut: float) -> int:
+    """The cells of run ``first..last``'s region.
+
+    One segment's own region, or the occupied cells of the run's joint ``plans`` scoring at least
+    ``cut``: the plans and cut its poses came from (not built again).
+    """
     if first == last:
         return int(sum(int(np.count_nonzero(r)) for r in segments[first].region))
-    joint = [fp.scores for fp in joint_plans(segments, first, last)]
-    return int(
-        sum(int(np.count_nonzero(fp.occupied & (j >= cut))) for fp, j in zip(segments[first].plans, joint, strict=True))
-    )
+    return int(sum(int(np.count_nonzero(fp.occupied & (fp.scores >= cut))) for fp in plans))
 
 
 def check_segments(segments: Sequence[ScrewSegment]) -> None:
