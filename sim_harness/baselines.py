@@ -17,8 +17,6 @@ The boxes are the service's (``plan.box_*``, what a generator sees on the cloud)
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 from screwgrasp_client import PlanResult
 
@@ -63,11 +61,3 @@ def baseline_order(name: str, plan: PlanResult) -> list[int]:
     if name == "top_down":
         return top_down_order(plan)
     raise InvalidInputError(f"unknown baseline {name!r}; use one of {', '.join(BASELINES)}", field="baselines")
-
-
-def check_baselines(names: Sequence[str]) -> tuple[str, ...]:
-    """``names`` as a tuple, refusing an unknown one."""
-    for name in names:
-        if name not in BASELINES:
-            raise InvalidInputError(f"unknown baseline {name!r}; use one of {', '.join(BASELINES)}", field="baselines")
-    return tuple(names)
