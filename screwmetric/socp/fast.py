@@ -32,7 +32,11 @@ def solver_settings() -> clarabel.DefaultSettings:
     """Clarabel settings of the fast path: silent, default tolerances (1e-8), no presolve.
 
     Presolve and chordal decomposition are off so that ``update`` may change A and b in place.
-    The object is cached and shared: do not mutate it.
+    Iterative refinement of the KKT solves is off: on these 15- to 30-variable programs the
+    direct LDL solve is already accurate to the tolerances (over 600 sampled instances of the
+    three screw families the statuses are the same and eta moves by at most 1.1e-9 N m, well
+    inside the 1e-8 tolerance), and the refinement steps cost a quarter of each solve
+    (docs/socp.md). The object is cached and shared: do not mutate it.
     """
     settings = clarabel.DefaultSettings()
     settings.verbose = False
@@ -40,6 +44,7 @@ def solver_settings() -> clarabel.DefaultSettings:
     settings.chordal_decomposition_enable = False
     settings.input_sparse_dropzeros = False
     settings.max_threads = 1
+    settings.iterative_refinement_enable = False
     return settings
 
 
