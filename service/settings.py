@@ -8,6 +8,7 @@ from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from models.names import DEFAULT_MODEL
+from service.admission import DEFAULT_PLAN_CONCURRENCY
 
 #: torch intra-op threads per service process: one, so that concurrent requests (and workers) do not
 #: oversubscribe the cores; ``bench plan`` times the planner with the same.
@@ -27,6 +28,8 @@ class ServiceSettings(BaseSettings):
         max_body_bytes: Largest request body accepted (413 above).
         request_timeout_s: A plan or metric request taking longer answers 504.
         cors_origins: Origins allowed by CORS; empty (the default) turns CORS off.
+        plan_concurrency: Plans one process runs at once; more wait their turn, first come first
+            served (:class:`~service.admission.PlanSlots`).
         torch_threads: torch intra-op threads (1 keeps concurrent requests from oversubscribing).
         dask_scheduler: Dask scheduler address (``tcp://host:8786``) that runs ``/v1/evaluations``;
             unset, they run in a thread pool of the service process.
@@ -46,6 +49,7 @@ class ServiceSettings(BaseSettings):
     max_body_bytes: int = Field(64 * 1024 * 1024, ge=1024)
     request_timeout_s: float = Field(30.0, gt=0)
     cors_origins: list[str] = Field(default_factory=list)
+    plan_concurrency: int = Field(DEFAULT_PLAN_CONCURRENCY, ge=1, le=64)
     torch_threads: int = Field(DEFAULT_TORCH_THREADS, ge=1)
     dask_scheduler: str | None = None
     evaluations_db: Path = Path("screwgrasp-evaluations.sqlite3")

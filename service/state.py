@@ -12,6 +12,7 @@ import numpy as np
 
 from models.registry import load_model
 from screwmetric.errors import NotReadyError
+from service.admission import DEFAULT_PLAN_CONCURRENCY, PlanSlots
 from service.planner.scoring import NetworkScorer
 
 
@@ -24,12 +25,15 @@ class ServiceState:
         card: The model card of the loaded weights.
         ready: True once the network is loaded and warmed up.
         started: Start time (``time.time()``).
+        plan_slots: How many plans run at once in this process; the rest wait in turn
+            (``ServiceSettings.plan_concurrency``, set by the app).
     """
 
     scorer: NetworkScorer | None = None
     card: dict[str, Any] = field(default_factory=dict)
     ready: bool = False
     started: float = field(default_factory=time.time)
+    plan_slots: PlanSlots = field(default_factory=lambda: PlanSlots(DEFAULT_PLAN_CONCURRENCY), repr=False)
     on_ready: list[Callable[[], None]] = field(default_factory=list, repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 

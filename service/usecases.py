@@ -8,6 +8,7 @@ plan with the same readiness check, the same limits, the same deadline and the s
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -40,8 +41,13 @@ def plan_body(
     params: PlanParams,
     *,
     deadline: float,
+    queued_ms: float = 0.0,
 ) -> tuple[dict[str, Any], dict[str, float]]:
     """Plan: the response body (:class:`~service.schemas.PlanResponse` as plain data) and the stage timings.
+
+    The transport calls it holding one of the process's plan slots (``state.plan_slots``,
+    :class:`~service.admission.PlanSlots`); ``queued_ms``, how long it waited for the slot, is
+    the answer's ``timing_ms.queue``.
 
     Raises:
         NotReadyError: the network is still loading.
@@ -57,7 +63,8 @@ def plan_body(
         )
     task, options = plan_params_to_domain(params)
     scorer = ready.scorer if options.scorer == "network" else None
-    result = plan_task(points, task, options, scorer=scorer, deadline=deadline)
+    planned = plan_task(points, task, options, scorer=scorer, deadline=deadline)
+    result = replace(planned, timing_ms={"queue": queued_ms, **planned.timing_ms})
     return plan_result_to_body(result, params.frame_id, params.bbox_method, params.include), result.timing_ms
 
 

@@ -88,7 +88,10 @@ class GraspPlannerServicer(pb_grpc.GraspPlannerServicer):
             deadline = deadline_for(self.settings, remaining)
             points = points_from_bytes(request.points)
             params = plan_params_from_proto(request)
-            body, _ = plan_body(self.state, self.settings, points, params, deadline=deadline)
+            with self.state.plan_slots.hold(deadline) as admitted:
+                body, _ = plan_body(
+                    self.state, self.settings, points, params, deadline=deadline, queued_ms=admitted.waited_ms
+                )
             return plan_response_to_proto(body)
 
         return self._guard(context, work)

@@ -22,6 +22,7 @@ from starlette.responses import Response
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from screwmetric.errors import ScrewGraspError
+from service.admission import PlanSlots
 from service.http.logs import configure_json_logging
 from service.http.metrics import ServiceMetrics
 from service.http.responses import error_response, json_response
@@ -100,6 +101,7 @@ def create_app(
     cfg = settings or ServiceSettings()
     configure_json_logging(cfg.log_level)
     service_state = state or ServiceState()
+    service_state.plan_slots = PlanSlots(cfg.plan_concurrency)
     queue = evaluations or EvaluationQueue(
         EvaluationStore(cfg.evaluations_db),
         model=cfg.model,

@@ -112,7 +112,11 @@ async def plan_route(
     """``POST /v1/plan``: JSON, binary float32 xyz or ``.npy`` body."""
     body = await read_body(request, settings.max_body_bytes)
     points, params = parse_plan(body, media_type(request), request.query_params.multi_items(), settings.max_points)
-    answer, timing = await _run(settings, plan_body, state, settings, points, params, deadline=deadline_for(settings))
+    deadline = deadline_for(settings)
+    async with state.plan_slots.hold_async(deadline) as admitted:  # waits on the loop, in turn
+        answer, timing = await _run(
+            settings, plan_body, state, settings, points, params, deadline=deadline, queued_ms=admitted.waited_ms
+        )
     metrics.observe_stages(timing)
     return _json(answer)
 

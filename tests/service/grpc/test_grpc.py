@@ -1,6 +1,8 @@
 """gRPC through a real channel to the server started beside uvicorn."""
 
+import contextlib
 import json
+import time
 
 import grpc
 import numpy as np
@@ -162,3 +164,15 @@ def test_table_scene_without_an_object_is_no_object_found(stub):
         stub.Plan(request_for(table_scene(), TASK, segment="auto", object_hint=[0.5, 0.1, 0.05]), timeout=30)
     assert info.value.code() == grpc.StatusCode.INVALID_ARGUMENT
     assert error_of(info.value)["code"] == "no_object_found"
+
+
+def test_a_plan_waits_for_a_free_plan_slot_within_its_deadline(stub, loaded_state):
+    """gRPC shares the process's plan slots with HTTP: with every slot held, a plan's wait ends at its deadline."""
+    with contextlib.ExitStack() as held:
+        for _ in range(loaded_state.plan_slots.slots):
+            held.enter_context(loaded_state.plan_slots.hold(time.monotonic() + 5))
+        with pytest.raises(grpc.RpcError) as info:
+            stub.Plan(request_for(SCENE.points, TASK), timeout=0.3)
+        assert info.value.code() == grpc.StatusCode.DEADLINE_EXCEEDED
+    reply = stub.Plan(request_for(SCENE.points, TASK), timeout=30)  # the slots are free again
+    assert len(reply.poses) > 0
