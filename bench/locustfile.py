@@ -9,7 +9,7 @@ Each user sends the same synthetic box (float32 body, pivot screw in the query) 
 from __future__ import annotations
 
 from locust import HttpUser, constant, task
-from screwgrasp_client.http import build_plan_request
+from screwgrasp_client.bodies import build_plan_request
 
 from screwmetric.geometry.synthetic import box_scene
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 import orjson
-from screwgrasp_client.http import build_plan_request
+from screwgrasp_client.bodies import build_plan_request
 from screwgrasp_client.types import PlanResult
 
 from screwmetric.geometry.synthetic import box_scene

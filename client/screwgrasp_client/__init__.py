@@ -10,10 +10,10 @@ from screwgrasp_client.errors import (
     ServiceUnavailableError,
     TransportError,
 )
+from screwgrasp_client.evaluation import Evaluation
 from screwgrasp_client.http import AsyncGraspClient, GraspClient
 from screwgrasp_client.types import (
     CloudReport,
-    Evaluation,
     MetricResult,
     PlanResult,
     Pose,

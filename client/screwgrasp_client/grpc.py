@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from screwgrasp_client.bodies import EnvContacts, Vec, _metric_body, _points, plan_fields
 from screwgrasp_client.errors import GraspServiceError, error_for_status
-from screwgrasp_client.http import EnvContacts, Vec, _metric_body, _points, plan_fields
 from screwgrasp_client.types import MetricResult, PlanResult
 
 #: gRPC status code name -> the HTTP status the service uses for it.
