@@ -325,6 +325,7 @@ def plan_result_to_body(
         "model": result.model,
         "timing_ms": {stage: round(ms, 3) for stage, ms in result.timing_ms.items()},
         "sequence": None if result.sequence is None else _sequence_to_body(result.sequence),
+        "ros": None,  # format=ros: the use case adds service.ros.ros_answer
     }
 
 

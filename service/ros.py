@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from screwmetric.errors import CloudFormatError, InvalidInputError, InvalidPointsError
 
 POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
-#: Media type of a plan body that is one CDR-serialised PointCloud2 (as ``rclpy.serialization.serialize_message`` gives it).
+#: Media type of a plan body that is one CDR-serialised PointCloud2 (``rclpy.serialization.serialize_message``).
 POINTCLOUD2_MEDIA_TYPE = "application/x-ros2-pointcloud2"
 #: PointField datatypes of coordinates: FLOAT32 and FLOAT64.
 _COORDINATE_TYPES = {7: "f4", 8: "f8"}
@@ -136,7 +136,7 @@ def pointcloud2(
     """A PointCloud2 of float32 ``x y z`` (then ``extra_bytes`` of padding a point), ``height`` rows.
 
     What a depth camera's driver publishes, for tests and tools; ``points`` (N, 3) must split into
-    ``height`` rows.
+    ``height`` rows, NaN rows being the invalid pixels (``is_dense`` is then false).
     """
     types = typestore().types
     pts = np.ascontiguousarray(points, dtype="<f4")
@@ -149,12 +149,23 @@ def pointcloud2(
     stamp = types["builtin_interfaces/msg/Time"](stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
     header = types["std_msgs/msg/Header"](stamp, frame_id)
     width = pts.shape[0] // height
-    return types[POINTCLOUD2](header, height, width, fields, False, step, step * width, raw.reshape(-1), True)
+    dense = bool(np.isfinite(pts).all())
+    return types[POINTCLOUD2](header, height, width, fields, False, step, step * width, raw.reshape(-1), dense)
 
 
 def pointcloud2_cdr(msg: Any) -> bytes:
     """A PointCloud2 serialised as CDR (little endian), the bytes a ROS 2 subscription hands out."""
     return bytes(typestore().serialize_cdr(msg, POINTCLOUD2))
+
+
+#: File suffixes of bags (a rosbag2 directory, with its ``metadata.yaml``, is one too).
+BAG_SUFFIXES = (".mcap", ".db3", ".bag")
+
+
+def is_bag(path: str | Path) -> bool:
+    """Whether ``path`` is a bag: a rosbag2 directory or a ``.mcap``, ``.db3`` or ROS 1 ``.bag`` file."""
+    bag = Path(path)
+    return (bag.is_dir() and (bag / "metadata.yaml").is_file()) or bag.suffix.lower() in BAG_SUFFIXES
 
 
 def read_bag_cloud(path: str | Path, topic: str, index: int = 0) -> RosCloud:

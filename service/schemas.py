@@ -8,7 +8,7 @@ shared base is :mod:`service.wire_base`, the metric endpoint's schemas :mod:`ser
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
@@ -99,6 +99,17 @@ class PlanParams(WireModel):
     """Plan parameters (everything of a plan request but the points)."""
 
     frame_id: str = Field("base", description="Name of the request frame; poses are returned in it.")
+    stamp_ns: int = Field(
+        0,
+        ge=0,
+        description="When the cloud was seen, nanoseconds (a PointCloud2 body's header.stamp): the stamp of the "
+        "poses answered with format=ros (0: none, tf2's 'latest').",
+    )
+    format: Literal["screwgrasp", "ros"] = Field(
+        "screwgrasp",
+        description="ros: the answer's ros holds the poses as geometry_msgs/PoseStamped and moveit_msgs/Grasp "
+        "(JSON, HTTP and the CLI; gRPC answers typed poses and refuses it).",
+    )
     screw: ScrewIn | None = Field(None, description="The task screw (one segment); give it or screws.")
     screws: list[ScrewSegmentIn] | None = Field(
         None,
@@ -336,6 +347,11 @@ class PlanResponse(WireModel):
     timing_ms: dict[str, float]
     sequence: SequenceOut | None = Field(
         None, description="With screws: the sequence's plan (region and poses above are its first grasp's)."
+    )
+    ros: dict[str, Any] | None = Field(
+        None,
+        description="With format=ros: {poses: [geometry_msgs/PoseStamped], grasps: [moveit_msgs/Grasp]} in the "
+        "request frame, stamped stamp_ns (docs/service.md).",
     )
 
 

@@ -18,6 +18,7 @@ from screwmetric.errors import PayloadTooLargeError
 from screwmetric.socp import solve_fast, solve_reference
 from service.convert import metric_request_to_domain, metric_result_to_wire, plan_params_to_domain, plan_result_to_body
 from service.planner.pipeline import plan_task
+from service.ros import ros_answer
 from service.schemas import MetricRequest, PlanParams
 from service.settings import ServiceSettings
 from service.state import ServiceState
@@ -65,7 +66,10 @@ def plan_body(
     scorer = ready.scorer if options.scorer == "network" else None
     planned = plan_task(points, task, options, scorer=scorer, deadline=deadline)
     result = replace(planned, timing_ms={"queue": queued_ms, **planned.timing_ms})
-    return plan_result_to_body(result, params.frame_id, params.bbox_method, params.include), result.timing_ms
+    body = plan_result_to_body(result, params.frame_id, params.bbox_method, params.include)
+    if params.format == "ros":
+        body["ros"] = ros_answer(body, params.stamp_ns)
+    return body, result.timing_ms
 
 
 def metric_body(request: MetricRequest) -> dict[str, Any]:

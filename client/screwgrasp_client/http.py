@@ -136,6 +136,8 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         segment: str | None = None,
         object_hint: Vec | None = None,
         frame_id: str | None = None,
+        stamp_ns: int | None = None,
+        format: str | None = None,
         certify: bool | None = None,
         rerank: int | None = None,
         max_poses: int | None = None,
@@ -165,6 +167,8 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         ``load``: the object's ``mass`` (kg), ``com``, and a task load, ``force`` (N) at ``point``
         and ``torque`` (N m), request frame; ``contact``: the metric's ``mu``, ``mu_env``, ``e_r`` (m),
         ``f_max`` (the grasp force, N); either scored by the exact SOCP (``scorer_reason`` says so).
+        ``format="ros"`` adds :attr:`PlanResult.ros`: the poses as ``geometry_msgs/PoseStamped`` and
+        ``moveit_msgs/Grasp`` (stamped ``stamp_ns``, the cloud's time in ns).
         ``include`` names the heavy parts of the answer to add (it is lean by default): ``grid``
         (every cell), ``region_points`` (:attr:`PlanResult.region_indices` and
         :attr:`PlanResult.region_scores`), ``point_scores`` (:attr:`PlanResult.point_scores`).

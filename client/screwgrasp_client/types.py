@@ -294,6 +294,8 @@ class PlanResult:
         timing_ms: The service's stage timings.
         sequence: The sequence's plan when the request gave ``screws`` (``poses`` and the region
             are then its first grasp's), else ``None``.
+        ros: With ``format="ros"``: ``{"poses": [geometry_msgs/PoseStamped], "grasps":
+            [moveit_msgs/Grasp]}`` as JSON-shaped dicts (``rclpy``'s message fields), else ``None``.
         raw: The whole response body.
     """
 
@@ -316,6 +318,7 @@ class PlanResult:
     model: str
     timing_ms: dict[str, float]
     sequence: SequencePlan | None = None
+    ros: dict[str, Any] | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -342,5 +345,6 @@ class PlanResult:
             model=body["model"],
             timing_ms=dict(body["timing_ms"]),
             sequence=None if body.get("sequence") is None else SequencePlan.from_json(body["sequence"]),
+            ros=body.get("ros"),
             raw=body,
         )

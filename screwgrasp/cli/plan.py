@@ -14,7 +14,13 @@ if TYPE_CHECKING:
     from service.schemas import PlanParams
 
 Vec3Opt = tuple[float, float, float]
-CloudArg = Annotated[Path, typer.Argument(help="Cloud file (.ply, .pcd, .xyz, .npy), metres, request frame.")]
+CloudArg = Annotated[
+    Path,
+    typer.Argument(
+        help="Cloud file (.ply, .pcd, .xyz, .npy), metres, request frame; or a bag (rosbag2 directory, .mcap, "
+        ".db3, ROS 1 .bag) with --topic: a sensor_msgs/PointCloud2 in its own frame."
+    ),
+]
 AxisOpt = Annotated[Vec3Opt, typer.Option("--screw-axis", help="Unit direction of the task screw.")]
 PointOpt = Annotated[Vec3Opt, typer.Option("--screw-point", help="A point on the task screw, metres.")]
 ScrewAxisOpt = Annotated[
@@ -122,6 +128,32 @@ def _params(
     )
 
 
+def _cloud(
+    path: Path, topic: str | None, message: int, frame_id: str | None, stamp_ns: int | None
+) -> tuple[Any, str, int]:
+    """The points, frame and stamp of a cloud file, or of a bag's ``message``-th PointCloud2 on ``topic``.
+
+    A bag's header gives the frame and stamp unless the flags do; a ``--frame-id`` naming another
+    frame than the message's is refused (the points are in the message's frame).
+    """
+    from screwmetric.errors import InvalidInputError
+    from screwmetric.geometry import load_cloud
+    from service.ros import is_bag, read_bag_cloud
+
+    if not is_bag(path):
+        if topic is not None:
+            raise InvalidInputError(f"--topic is for bags; {path.name} is a cloud file", field="topic")
+        return load_cloud(path).points, frame_id or "base", stamp_ns or 0
+    if topic is None:
+        raise InvalidInputError(f"{path.name} is a bag: name its PointCloud2 topic with --topic", field="topic")
+    cloud = read_bag_cloud(path, topic, message)
+    if frame_id is not None and cloud.frame_id and frame_id != cloud.frame_id:
+        raise InvalidInputError(
+            f"--frame-id {frame_id!r} is not the PointCloud2's frame {cloud.frame_id!r}", field="frame_id"
+        )
+    return cloud.points, frame_id or cloud.frame_id or "base", cloud.stamp_ns if stamp_ns is None else stamp_ns
+
+
 def plan(
     cloud: CloudArg,
     screw_axis: ScrewAxisOpt = None,
@@ -150,7 +182,20 @@ def plan(
             help="Heavy parts of the answer to add (repeatable): grid, region_points, point_scores, or all.",
         ),
     ] = None,
-    frame_id: Annotated[str, typer.Option("--frame-id", help="Name of the cloud's frame.")] = "base",
+    frame_id: Annotated[
+        str | None, typer.Option("--frame-id", help="Name of the cloud's frame (default: the bag's, else base).")
+    ] = None,
+    topic: Annotated[str | None, typer.Option("--topic", help="The bag's PointCloud2 topic.")] = None,
+    message: Annotated[int, typer.Option("--message", min=0, help="Which message of --topic (0: the first).")] = 0,
+    stamp_ns: Annotated[
+        int | None, typer.Option("--stamp-ns", min=0, help="The cloud's time, ns (default: the bag's, else 0).")
+    ] = None,
+    answer_format: Annotated[
+        str,
+        typer.Option(
+            "--format", help="screwgrasp, or ros: add the poses as geometry_msgs/PoseStamped and moveit_msgs/Grasp."
+        ),
+    ] = "screwgrasp",
     gripper: Annotated[
         str | None,
         typer.Option("--gripper", help="Gripper fields over the Panda hand's, as JSON: '{\"max_opening\": 0.085}'."),
@@ -175,10 +220,10 @@ def plan(
     rerun: Annotated[Path | None, typer.Option("--rerun", help="Write a Rerun recording (.rrd).")] = None,
 ) -> None:
     """Plan the ideal grasping region and ranked Panda poses for a task screw (or a sequence: --screws)."""
-    from screwmetric.geometry import load_cloud
     from screwmetric.geometry.screw import Screw
     from service.convert import plan_params_to_domain, plan_result_to_wire
     from service.planner.pipeline import network_scorer, plan_task
+    from service.ros import ros_answer
     from service.schemas import INCLUDE_PARTS
 
     with reported_errors(as_json):
@@ -192,28 +237,30 @@ def plan(
             "certify": certify,
             **({} if rerank is None else {"rerank": rerank}),
             "include": list(INCLUDE_PARTS) if include and "all" in include else list(include or []),
-            "frame_id": frame_id,
+            "format": answer_format,
             **({} if gripper is None else {"gripper": _json_object(gripper, "--gripper", "gripper")}),
             **({} if load is None else {"load": _json_object(load, "--load", "load")}),
             **({} if contact is None else {"contact": _json_object(contact, "--contact", "contact")}),
             **({} if screws is None else {"screws": _screws(screws)}),
         }
+        points, flags["frame_id"], flags["stamp_ns"] = _cloud(cloud, topic, message, frame_id, stamp_ns)
         params = _params(screw_axis, screw_point, up, env_contact, object_hint, cloud_filter, segment, **flags)
         task, options = plan_params_to_domain(params)
-        cloud_data = load_cloud(cloud)
         pair_scorer = network_scorer(model) if options.scorer == "network" else None
-        result = plan_task(cloud_data.points, task, options, scorer=pair_scorer)
-        body = plan_result_to_wire(result, frame_id, bbox, params.include)  # validated: not on a hot path
+        result = plan_task(points, task, options, scorer=pair_scorer)
+        body = plan_result_to_wire(result, params.frame_id, bbox, params.include)  # validated: not on a hot path
+        if params.format == "ros":
+            body.ros = ros_answer(body.model_dump(mode="json"), params.stamp_ns)
         if rerun is not None:
             from service.planner.rerun_log import write_plan_recording
 
             first = task if isinstance(task, Screw) else task[0].screw  # the recording draws one screw
-            write_plan_recording(rerun, cloud_data.points, first, options, result)
+            write_plan_recording(rerun, points, first, options, result)
     if as_json:
         print_json(body.model_dump(mode="json"))
         return
     b = body.bounding_box
-    typer.echo(f"{cloud}: {cloud_data.points.shape[0]} points, frame {frame_id}")
+    typer.echo(f"{cloud}: {points.shape[0]} points, frame {params.frame_id}")
     typer.echo(
         f"box ({b.method}): centre {[round(v, 4) for v in b.center]} m, extents {[round(v, 4) for v in b.extents]} m"
     )

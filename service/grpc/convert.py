@@ -36,5 +36,8 @@ def metric_response_to_proto(body: dict[str, Any]) -> pb.MetricResponse:
 
 
 def plan_response_to_proto(body: dict[str, Any]) -> pb.PlanResponse:
-    """A plan response body (:func:`service.convert.plan_result_to_body`) as its gRPC message."""
-    return body_to_message(body, pb.PlanResponse())
+    """A plan response body (:func:`service.convert.plan_result_to_body`) as its gRPC message.
+
+    Its ``ros`` is not carried: gRPC refuses ``format=ros`` (the servicer), so it is always null here.
+    """
+    return body_to_message({k: v for k, v in body.items() if k != "ros"}, pb.PlanResponse())

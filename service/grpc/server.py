@@ -88,6 +88,11 @@ class GraspPlannerServicer(pb_grpc.GraspPlannerServicer):
             deadline = deadline_for(self.settings, remaining)
             points = points_from_bytes(request.points)
             params = plan_params_from_proto(request)
+            if params.format == "ros":
+                raise InvalidInputError(
+                    "format=ros answers JSON messages: ask it over HTTP or the CLI; gRPC answers typed poses",
+                    field="format",
+                )
             with self.state.plan_slots.hold(deadline) as admitted:
                 body, _ = plan_body(
                     self.state, self.settings, points, params, deadline=deadline, queued_ms=admitted.waited_ms

@@ -7,6 +7,10 @@
   numpy array straight from the bytes: no Python object per point.
 * ``application/x-npy``: an ``.npy`` array of shape (N, 3), float32 or float64, loaded without
   pickle; parameters in the query string.
+* ``application/x-ros2-pointcloud2``: one CDR-serialised ``sensor_msgs/msg/PointCloud2``
+  (:mod:`service.ros`), parameters in the query string; its ``header.frame_id`` and
+  ``header.stamp`` are the request's ``frame_id`` and ``stamp_ns`` (a query ``frame_id`` that
+  names another frame is refused).
 """
 
 from __future__ import annotations
@@ -27,10 +31,11 @@ from screwmetric.errors import (
     UnsupportedMediaTypeError,
 )
 from service.convert import points_from_bytes
+from service.ros import POINTCLOUD2_MEDIA_TYPE, cloud_from_cdr
 from service.schemas import PlanParams, PlanRequest, plan_option_names
 from service.validation import error_from_validation
 
-PLAN_MEDIA_TYPES = ("application/json", "application/octet-stream", "application/x-npy")
+PLAN_MEDIA_TYPES = ("application/json", "application/octet-stream", "application/x-npy", POINTCLOUD2_MEDIA_TYPE)
 #: Query key -> field of ``screw`` (``x,y,z``).
 _SCREW_KEYS = {"screw_axis": "axis", "screw_point": "point", "screw_l": "l", "screw_m": "m"}
 #: Plan fields given as ``x,y,z`` and as they are: read off :class:`~service.schemas.PlanParams`.
@@ -151,6 +156,19 @@ def parse_plan(
             )
         points = np.asarray(array, dtype=np.float64)
         params = params_from_query(query)
+    elif content_type == POINTCLOUD2_MEDIA_TYPE:
+        cloud = cloud_from_cdr(body)
+        points, params = cloud.points, params_from_query(query)
+        header: dict[str, str | int] = {} if "stamp_ns" in params.model_fields_set else {"stamp_ns": cloud.stamp_ns}
+        if cloud.frame_id:
+            if "frame_id" in params.model_fields_set and params.frame_id != cloud.frame_id:
+                raise InvalidInputError(
+                    f"frame_id {params.frame_id!r} is not the PointCloud2's frame {cloud.frame_id!r}; "
+                    "leave frame_id out, or transform the cloud first",
+                    field="frame_id",
+                )
+            header["frame_id"] = cloud.frame_id
+        params = params.model_copy(update=header)
     else:
         raise UnsupportedMediaTypeError(
             f"Content-Type {content_type!r} is not accepted; use one of {', '.join(PLAN_MEDIA_TYPES)}", field="body"

@@ -16,6 +16,7 @@ from service.http.bodies import PLAN_MEDIA_TYPES, media_type, parse_plan, read_b
 from service.http.deps import get_evaluations, get_metrics, get_settings, get_state, require_token
 from service.http.metrics import ServiceMetrics
 from service.http.responses import json_response
+from service.ros import POINTCLOUD2_MEDIA_TYPE
 from service.schemas import MetricRequest, MetricResponse, PlanRequest, PlanResponse
 from service.settings import ServiceSettings
 from service.state import ServiceState
@@ -77,11 +78,13 @@ def _schema(model: type[pydantic.BaseModel]) -> dict[str, Any]:
 
 
 _QUERY_DOC = (
-    "For application/octet-stream (float32 little-endian x, y, z) and application/x-npy bodies the "
-    "parameters are query parameters: screw_axis and screw_point (or screw_l and screw_m) as "
-    "'x,y,z', up and object_hint as 'x,y,z', env_contact 'px,py,pz,nx,ny,nz' (repeatable), frame_id, "
-    "cloud_filter, segment, bbox_method, grid_pitch, threshold, max_poses, scorer, heuristic, certify, rerank, "
-    "include ('grid,region_points,point_scores', or the key repeated)."
+    "For application/octet-stream (float32 little-endian x, y, z), application/x-npy and "
+    "application/x-ros2-pointcloud2 (one CDR-serialised sensor_msgs/msg/PointCloud2: its header gives frame_id "
+    "and stamp_ns) bodies the parameters are query parameters: screw_axis and screw_point (or screw_l and "
+    "screw_m) as 'x,y,z', up and object_hint as 'x,y,z', env_contact 'px,py,pz,nx,ny,nz' (repeatable), frame_id, "
+    "stamp_ns, format, cloud_filter, segment, bbox_method, grid_pitch, threshold, max_poses, scorer, heuristic, "
+    "certify, rerank, include ('grid,region_points,point_scores', or the key repeated); gripper, load and "
+    "contact as JSON objects, screws as a JSON list."
 )
 
 
@@ -99,6 +102,7 @@ _QUERY_DOC = (
                 "application/json": {"schema": _schema(PlanRequest)},
                 "application/octet-stream": {"schema": {"type": "string", "format": "binary"}},
                 "application/x-npy": {"schema": {"type": "string", "format": "binary"}},
+                POINTCLOUD2_MEDIA_TYPE: {"schema": {"type": "string", "format": "binary"}},
             },
         }
     },

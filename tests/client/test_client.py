@@ -337,7 +337,7 @@ def test_grpc_client_reads_the_body_http_answers(report):
 
     body = fake_plan_body(SCENE_REPORT if report == "scene" else PLAIN_REPORT)
     reply = client_pb.PlanResponse.FromString(plan_response_to_proto(body).SerializeToString())
-    assert message_to_body(reply) == body
+    assert message_to_body(reply) == {k: v for k, v in body.items() if k != "ros"}  # gRPC has no format=ros
     assert cloud_dict(PlanResult.from_json(message_to_body(reply)).cloud) == cloud_dict(
         PlanResult.from_json(body).cloud
     )

@@ -266,3 +266,33 @@ def test_plan_takes_a_load_and_a_contact_model_as_json(real_clouds_dir):
     assert all(name in body["scorer_reason"] for name in ("mass", "f_max"))
     bad = runner.invoke(app, ["plan", str(path), *pivot_args(path), "--contact", '{"grip": 45}', "--json"])
     assert bad.exit_code == 2 and json.loads(bad.stdout)["error"]["field"].startswith("contact")
+
+
+def test_plan_reads_a_bags_pointcloud2_as_the_same_points_in_a_file(real_clouds_dir, tmp_path):
+    """A real cloud recorded in an MCAP bag (by rosbags) plans as the float32 points saved as .npy."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from service.ros import pointcloud2, pointcloud2_cdr, typestore
+
+    path = real_clouds_dir / "cheezit_cracker_box.ply"
+    points = load_cloud(path).points.astype("<f4")
+    bag = tmp_path / "capture"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/camera/depth/points", "sensor_msgs/msg/PointCloud2", typestore=typestore())
+        writer.write(conn, 5, pointcloud2_cdr(pointcloud2(points[::-1], "decoy", 5)))  # another message first
+        writer.write(conn, 9, pointcloud2_cdr(pointcloud2(points, "camera_color_optical_frame", 9_000_000_001)))
+    npy = tmp_path / "cloud.npy"
+    np.save(npy, points.astype(np.float64))
+    args = pivot_args(path)
+    from_bag = runner.invoke(
+        app, ["plan", str(bag), "--topic", "/camera/depth/points", "--message", "1", *args, "--format", "ros", "--json"]
+    )
+    from_file = runner.invoke(app, ["plan", str(npy), *args, "--frame-id", "camera_color_optical_frame", "--json"])
+    assert from_bag.exit_code == 0, from_bag.output
+    assert from_file.exit_code == 0, from_file.output
+    a, b = json.loads(from_bag.stdout), json.loads(from_file.stdout)
+    assert a["poses"] and [p["matrix"] for p in a["poses"]] == [p["matrix"] for p in b["poses"]]
+    assert a["frame_id"] == b["frame_id"] == "camera_color_optical_frame"
+    assert a["ros"]["poses"][0]["header"]["stamp"] == {"sec": 9, "nanosec": 1}
+    no_topic = runner.invoke(app, ["plan", str(bag), *args, "--json"])
+    assert no_topic.exit_code == 2 and json.loads(no_topic.stdout)["error"]["field"] == "topic"

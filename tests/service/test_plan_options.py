@@ -29,6 +29,8 @@ QUERY = [
     ("screw_axis", "1,0,0"),
     ("screw_point", "0.5,0.1,0"),
     ("frame_id", "camera"),
+    ("stamp_ns", "1734267000250000000"),
+    ("format", "ros"),
     ("up", "0,0,-1"),
     ("cloud_filter", "none"),
     ("segment", "auto"),
@@ -74,6 +76,7 @@ def test_the_clients_take_every_plan_option(client):
 
 def test_the_cli_takes_every_plan_option():
     spelled = {"bbox": "bbox_method", "env_contact": "env_contacts", "screw_axis": "screw", "screw_point": "screw"}
+    spelled["answer_format"] = "format"
     names = {spelled.get(n, n) for n in inspect.signature(plan_command).parameters}
     assert names >= FIELDS, FIELDS - names
 

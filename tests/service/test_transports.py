@@ -23,12 +23,13 @@ from service.grpc.gen.screwgrasp.v1.wire_codec import body_to_message, message_t
 
 
 def without_timings(body: dict) -> dict:
-    """The body with the timings' keys only, the certificates and exact etas apart (:func:`same_certificates`).
+    """The body without ``ros``, the timings' keys only, certificates and etas apart (:func:`same_certificates`).
 
     The SOCP's answers reproduce to about 1e-12 between solves (Clarabel's reused workspace), so
     they are compared to 1e-9, the rest of the body exactly.
     """
-    out = dict(body)
+    out = {k: v for k, v in body.items() if k != "ros"}  # null over HTTP, absent over gRPC (no format=ros there)
+    assert body.get("ros") is None
     out["timing_ms"] = sorted(body["timing_ms"])
     out["poses"] = [{k: v for k, v in p.items() if k not in ("certificate", "eta")} for p in body["poses"]]
     return out

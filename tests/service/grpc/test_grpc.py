@@ -153,7 +153,8 @@ def test_the_codec_carries_every_field_of_a_plan_body_both_ways(report):
 
     body = plan_result_to_body(plan_result(SCENE_REPORT if report == "scene" else PLAIN_REPORT), "base")
     wire = pb.PlanResponse.FromString(plan_response_to_proto(body).SerializeToString())
-    assert message_to_body(wire) == body
+    assert body["ros"] is None  # gRPC refuses format=ros, so the message has no ros to carry
+    assert message_to_body(wire) == {k: v for k, v in body.items() if k != "ros"}
     assert {f.name for f in pb.CloudReport.DESCRIPTOR.fields} == set(body["cloud"])
 
 
@@ -176,3 +177,10 @@ def test_a_plan_waits_for_a_free_plan_slot_within_its_deadline(stub, loaded_stat
         assert info.value.code() == grpc.StatusCode.DEADLINE_EXCEEDED
     reply = stub.Plan(request_for(SCENE.points, TASK), timeout=30)  # the slots are free again
     assert len(reply.poses) > 0
+
+
+def test_format_ros_is_refused_naming_the_field(stub):
+    with pytest.raises(grpc.RpcError) as info:
+        stub.Plan(request_for(SCENE.points, TASK, format="ros"), timeout=30)
+    assert info.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+    assert error_of(info.value)["field"] == "format"

@@ -12,6 +12,7 @@ from screwmetric.geometry import load_cloud
 from screwmetric.geometry.pivot import pivot_task
 from screwmetric.geometry.synthetic import box_scene
 from service.errors import status_of
+from service.ros import POINTCLOUD2_MEDIA_TYPE
 from service.schemas import PlanRequest, PlanResponse
 from service.settings import ServiceSettings
 from tests.conftest import running_server
@@ -251,7 +252,7 @@ def test_metrics_count_routes_and_statuses(client):
 def test_openapi_describes_the_bodies(client):
     spec = client.get("/openapi.json").json()
     content = spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]
-    assert set(content) == {"application/json", "application/octet-stream", "application/x-npy"}
+    assert set(content) == {"application/json", "application/octet-stream", "application/x-npy", POINTCLOUD2_MEDIA_TYPE}
     # The documented JSON body is the schema the route validates with, field for field.
     documented = spec["components"]["schemas"]["PlanRequest"]
     assert set(documented["properties"]) == set(PlanRequest.model_fields)
