@@ -1,9 +1,9 @@
 """What a plan request costs besides the plan: each step of the HTTP binary path, in process.
 
 Times (median of ``--repeats`` calls, ms) the client building the request, the service parsing
-the binary body and its query, turning the parameters into planner options, building the lean
-response body and encoding it with orjson, and the client reading it back; the plan itself for
-scale. Run: ``.venv/bin/python bench/request_overhead.py [--json]``.
+the binary body and its query (and the same points as a CDR-serialised PointCloud2), turning the
+parameters into planner options, building the lean response body and encoding it with orjson,
+and the client reading it back; the plan itself for scale. Run: ``.venv/bin/python bench/request_overhead.py [--json]``.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from screwmetric.geometry.synthetic import box_scene
 from service.convert import plan_params_to_domain, plan_result_to_body, single_screw
 from service.http.bodies import parse_plan
 from service.planner.pipeline import network_scorer, plan
+from service.ros import POINTCLOUD2_MEDIA_TYPE, pointcloud2, pointcloud2_cdr
 
 
 def median_ms(fn: Callable[[], Any], repeats: int) -> float:
@@ -62,9 +63,11 @@ def main() -> None:
     result = plan(points, screw, plan_options, scorer=scorer)
     body = plan_result_to_body(result, "base")
     encoded = orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY)
+    cloud2 = pointcloud2_cdr(pointcloud2(scene.points, "camera", extra_bytes=4))  # x y z and 4 bytes of rgb
     steps = {
         "client_build_request": lambda: build_plan_request(scene.points, "binary", options),
         "parse_body_and_query": lambda: parse_plan(content, "application/octet-stream", query, 10**7),
+        "parse_pointcloud2_and_query": lambda: parse_plan(cloud2, POINTCLOUD2_MEDIA_TYPE, query, 10**7),
         "params_to_options": lambda: plan_params_to_domain(params),
         "plan": lambda: plan(points, screw, plan_options, scorer=scorer),
         "response_body": lambda: plan_result_to_body(result, "base"),
