@@ -156,17 +156,17 @@ def test_a_coroutine_past_its_deadline_or_cancelled_leaves_the_queue():
 
 def test_plans_over_http_wait_for_a_slot_and_report_the_wait(loaded_state: ServiceState):
     """Through the route: with the only slot held, a plan times out; held briefly, it reports the wait."""
-    from fastapi.testclient import TestClient
+    import httpx
 
-    from service.http.app import create_app
+    from tests.conftest import running_server
 
     scene = box_scene(n=3000, noise=0.001)
     axis, point = (",".join(str(float(v)) for v in vec) for vec in (scene.screw.l, scene.edge_mid))
     query = {"screw_axis": axis, "screw_point": point}
     body = np.ascontiguousarray(scene.points, dtype="<f4").tobytes()
     headers = {"content-type": "application/octet-stream"}
-    settings = ServiceSettings(plan_concurrency=1, grpc_port=0, request_timeout_s=0.2)
-    with TestClient(create_app(settings, loaded_state)) as client:
+    settings = ServiceSettings(plan_concurrency=1, request_timeout_s=0.5)
+    with running_server(settings, loaded_state) as server, httpx.Client(base_url=server.url, timeout=30) as client:
         slots = loaded_state.plan_slots
         assert slots.slots == 1  # the setting reached the shared state
         with slots.hold(time.monotonic() + 5):
