@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from screwmetric.errors import CloudFormatError, InvalidInputError, InvalidPointsError
+from service.schemas import PlanParams
 
 POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 #: Media type of a plan body that is one CDR-serialised PointCloud2 (``rclpy.serialization.serialize_message``).
@@ -128,6 +129,25 @@ def cloud_from_cdr(data: bytes) -> RosCloud:
             field="points",
         ) from exc
     return cloud_from_pointcloud2(msg)
+
+
+def with_cloud_header(params: PlanParams, cloud: RosCloud) -> PlanParams:
+    """``params`` with the cloud's header: its ``frame_id`` (when set) and ``stamp_ns`` (unless given).
+
+    Raises:
+        InvalidInputError: ``params`` names another frame than the cloud's (the service does not
+            transform clouds).
+    """
+    header: dict[str, str | int] = {} if "stamp_ns" in params.model_fields_set else {"stamp_ns": cloud.stamp_ns}
+    if cloud.frame_id:
+        if "frame_id" in params.model_fields_set and params.frame_id != cloud.frame_id:
+            raise InvalidInputError(
+                f"frame_id {params.frame_id!r} is not the PointCloud2's frame {cloud.frame_id!r}; "
+                "leave frame_id out, or transform the cloud first",
+                field="frame_id",
+            )
+        header["frame_id"] = cloud.frame_id
+    return params.model_copy(update=header)
 
 
 def pointcloud2(

@@ -20,6 +20,7 @@ def plan_params_from_proto(msg: pb.PlanRequest) -> PlanParams:
     """The validated plan parameters of a request (unset fields keep the HTTP defaults)."""
     data: dict[str, Any] = message_to_body(msg, drop_empty=True)
     data.pop("points", None)
+    data.pop("pointcloud2", None)
     if "screws" not in data:
         data.setdefault("screw", {})
     return PlanParams.model_validate(data)

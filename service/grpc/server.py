@@ -21,7 +21,7 @@ import pydantic
 from grpc_health.v1 import health, health_pb2, health_pb2_grpc
 from grpc_reflection.v1alpha import reflection
 
-from screwmetric.errors import InvalidInputError, ScrewGraspError
+from screwmetric.errors import InvalidInputError, InvalidPointsError, ScrewGraspError
 from service.auth import check_bearer
 from service.convert import points_from_bytes
 from service.errors import status_of
@@ -33,6 +33,7 @@ from service.grpc.convert import (
 )
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.grpc.gen.screwgrasp.v1 import planner_pb2_grpc as pb_grpc
+from service.ros import cloud_from_cdr, with_cloud_header
 from service.settings import ServiceSettings
 from service.state import ServiceState
 from service.usecases import deadline_for, metric_body, plan_body
@@ -86,8 +87,14 @@ class GraspPlannerServicer(pb_grpc.GraspPlannerServicer):
         def work() -> pb.PlanResponse:
             remaining = context.time_remaining()
             deadline = deadline_for(self.settings, remaining)
-            points = points_from_bytes(request.points)
             params = plan_params_from_proto(request)
+            if request.pointcloud2:
+                if request.points:
+                    raise InvalidPointsError("give points or pointcloud2, not both", field="points")
+                cloud = cloud_from_cdr(request.pointcloud2)
+                points, params = cloud.points, with_cloud_header(params, cloud)
+            else:
+                points = points_from_bytes(request.points)
             if params.format == "ros":
                 raise InvalidInputError(
                     "format=ros answers JSON messages: ask it over HTTP or the CLI; gRPC answers typed poses",

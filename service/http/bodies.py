@@ -31,7 +31,7 @@ from screwmetric.errors import (
     UnsupportedMediaTypeError,
 )
 from service.convert import points_from_bytes
-from service.ros import POINTCLOUD2_MEDIA_TYPE, cloud_from_cdr
+from service.ros import POINTCLOUD2_MEDIA_TYPE, cloud_from_cdr, with_cloud_header
 from service.schemas import PlanParams, PlanRequest, plan_option_names
 from service.validation import error_from_validation
 
@@ -158,17 +158,7 @@ def parse_plan(
         params = params_from_query(query)
     elif content_type == POINTCLOUD2_MEDIA_TYPE:
         cloud = cloud_from_cdr(body)
-        points, params = cloud.points, params_from_query(query)
-        header: dict[str, str | int] = {} if "stamp_ns" in params.model_fields_set else {"stamp_ns": cloud.stamp_ns}
-        if cloud.frame_id:
-            if "frame_id" in params.model_fields_set and params.frame_id != cloud.frame_id:
-                raise InvalidInputError(
-                    f"frame_id {params.frame_id!r} is not the PointCloud2's frame {cloud.frame_id!r}; "
-                    "leave frame_id out, or transform the cloud first",
-                    field="frame_id",
-                )
-            header["frame_id"] = cloud.frame_id
-        params = params.model_copy(update=header)
+        points, params = cloud.points, with_cloud_header(params_from_query(query), cloud)
     else:
         raise UnsupportedMediaTypeError(
             f"Content-Type {content_type!r} is not accepted; use one of {', '.join(PLAN_MEDIA_TYPES)}", field="body"

@@ -21,7 +21,7 @@ SCREW = {"screw_axis", "screw_point", "screw_l", "screw_m"}
 
 
 def test_the_proto_request_has_every_plan_option():
-    assert {f.name for f in pb.PlanRequest.DESCRIPTOR.fields} == FIELDS | {"points"}
+    assert {f.name for f in pb.PlanRequest.DESCRIPTOR.fields} == FIELDS | {"points", "pointcloud2"}
 
 
 #: A value for every field, none of them the default (a query parameter's text).

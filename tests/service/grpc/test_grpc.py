@@ -184,3 +184,21 @@ def test_format_ros_is_refused_naming_the_field(stub):
         stub.Plan(request_for(SCENE.points, TASK, format="ros"), timeout=30)
     assert info.value.code() == grpc.StatusCode.INVALID_ARGUMENT
     assert error_of(info.value)["field"] == "format"
+
+
+def test_a_pointcloud2_plans_over_grpc_as_its_float32_points(stub):
+    from service.ros import pointcloud2, pointcloud2_cdr
+
+    holes = np.insert(SCENE.points.astype("<f4"), [3, 40], np.nan, axis=0)  # two invalid pixels
+    cloud = pointcloud2_cdr(pointcloud2(holes, "camera_link", 2_000_000_005))
+    as_cloud = request_for(SCENE.points[:0], TASK)
+    as_cloud.points, as_cloud.pointcloud2 = b"", cloud
+    a = stub.Plan(as_cloud, timeout=30)
+    b = stub.Plan(request_for(SCENE.points, TASK, frame_id="camera_link"), timeout=30)
+    assert a.frame_id == b.frame_id == "camera_link"
+    assert len(a.poses) > 0 and [list(p.matrix) for p in a.poses] == [list(p.matrix) for p in b.poses]
+    both = request_for(SCENE.points, TASK)
+    both.pointcloud2 = cloud
+    with pytest.raises(grpc.RpcError) as info:
+        stub.Plan(both, timeout=30)
+    assert error_of(info.value)["field"] == "points"
