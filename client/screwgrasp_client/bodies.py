@@ -21,6 +21,8 @@ EnvContacts = Iterable[tuple[Vec, Vec]]
 Encoding = Literal["binary", "json"]
 #: Plan options given as 3-vectors (``x,y,z`` in the query of a binary request).
 _VECTOR_OPTIONS = ("up", "object_hint")
+#: Content-Type of a plan body that is one CDR-serialised ``sensor_msgs/msg/PointCloud2``.
+POINTCLOUD2_MEDIA_TYPE = "application/x-ros2-pointcloud2"
 
 
 def _vec(values: Vec, n: int, name: str) -> list[float]:
@@ -122,6 +124,25 @@ def build_plan_request(points: ArrayLike, encoding: Encoding, options: dict[str,
         "content": np.ascontiguousarray(pts, dtype="<f4").tobytes(),
         "params": plan_query(fields),
         "headers": {"content-type": "application/octet-stream"},
+    }
+
+
+def build_pointcloud2_request(message: bytes | bytearray | memoryview, options: dict[str, Any]) -> dict[str, Any]:
+    """Httpx request arguments for ``POST /v1/plan`` of a CDR-serialised PointCloud2, options in the query.
+
+    ``message`` is the message as ``rclpy.serialization.serialize_message`` gives it (or a bag
+    record's bytes): the service reads its points and takes its header's frame and stamp.
+    """
+    if not isinstance(message, bytes | bytearray | memoryview):
+        raise GraspServiceError(
+            f"a PointCloud2 is sent as its serialised bytes, got {type(message).__name__}",
+            code="invalid_points",
+            field="points",
+        )
+    return {
+        "content": bytes(message),
+        "params": plan_query(plan_fields(options)),
+        "headers": {"content-type": POINTCLOUD2_MEDIA_TYPE},
     }
 
 

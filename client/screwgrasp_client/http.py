@@ -18,7 +18,14 @@ import httpx
 import pydantic_core
 from numpy.typing import ArrayLike
 
-from screwgrasp_client.bodies import Encoding, EnvContacts, Vec, _metric_body, build_plan_request
+from screwgrasp_client.bodies import (
+    Encoding,
+    EnvContacts,
+    Vec,
+    _metric_body,
+    build_plan_request,
+    build_pointcloud2_request,
+)
 from screwgrasp_client.errors import GraspServiceError, ServiceUnavailableError, TransportError, error_for_status
 from screwgrasp_client.evaluation import Evaluation
 from screwgrasp_client.types import MetricResult, PlanResult
@@ -179,6 +186,16 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
             self._request("POST", "/v1/plan", **build_plan_request(points, self.encoding, options))
         )
 
+    def plan_pointcloud2(self, message: bytes | bytearray | memoryview, **options: Any) -> PlanResult:
+        """Plan a ``sensor_msgs/PointCloud2`` as it is: ``message`` its serialised (CDR) bytes.
+
+        The service reads the points (skipping invalid ones of a cloud that is not dense) and takes
+        the header's ``frame_id`` and stamp; ``options`` are :meth:`plan`'s (``format="ros"`` for
+        the answer as PoseStamped and moveit_msgs/Grasp, stamped as the cloud).
+        """
+        args = build_pointcloud2_request(message, dict(options))
+        return PlanResult.from_json(self._request("POST", "/v1/plan", **args))
+
     def metric(
         self, *, c1: Vec, n1: Vec, c2: Vec, n2: Vec, l: Vec, env: EnvContacts | None = None, **params: Any
     ) -> MetricResult:
@@ -257,6 +274,11 @@ class AsyncGraspClient(_Base[httpx.AsyncBaseTransport, httpx.AsyncClient]):
     async def plan(self, points: ArrayLike, **options: Any) -> PlanResult:
         """As :meth:`GraspClient.plan`."""
         args = build_plan_request(points, self.encoding, dict(options))
+        return PlanResult.from_json(await self._request("POST", "/v1/plan", **args))
+
+    async def plan_pointcloud2(self, message: bytes | bytearray | memoryview, **options: Any) -> PlanResult:
+        """As :meth:`GraspClient.plan_pointcloud2`."""
+        args = build_pointcloud2_request(message, dict(options))
         return PlanResult.from_json(await self._request("POST", "/v1/plan", **args))
 
     async def metric(

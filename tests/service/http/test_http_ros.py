@@ -64,3 +64,36 @@ def test_bytes_that_are_not_a_pointcloud2_are_422(client: httpx.Client, body):
     answer = client.post("/v1/plan", content=body, params=_query(), headers={"content-type": POINTCLOUD2_MEDIA_TYPE})
     assert answer.status_code == 422
     assert answer.json()["error"] | {"message": ""} == {"code": "invalid_points", "field": "points", "message": ""}
+
+
+def test_the_clients_send_a_pointcloud2_as_it_is(base_url):
+    """GraspClient.plan_pointcloud2 (and the async one) against the same points through plan()."""
+    import asyncio
+
+    from screwgrasp_client import AsyncGraspClient, GraspClient, GraspServiceError
+
+    cdr = pointcloud2_cdr(pointcloud2(SCENE.points, "camera_link", 1_500_000_000))
+    options = {
+        "screw_l": TRUTH.screw.l,
+        "screw_m": TRUTH.screw.m,
+        "env_contacts": [(e.point, e.normal) for e in TRUTH.env],
+    }
+    with GraspClient(base_url) as client:
+        from_message = client.plan_pointcloud2(cdr, format="ros", **options)
+        from_points = client.plan(SCENE.points.astype("<f4"), frame_id="camera_link", **options)
+        with pytest.raises(GraspServiceError) as info:
+            client.plan_pointcloud2(SCENE.points, **options)  # an array is not a serialised message
+        assert info.value.field == "points"
+
+    async def run_async():
+        async with AsyncGraspClient(base_url) as client:
+            return await client.plan_pointcloud2(cdr, **options)
+
+    from_async = asyncio.run(run_async())
+    assert from_message.frame_id == "camera_link" and from_message.poses
+    for other in (from_points, from_async):
+        assert [p.matrix.tolist() for p in other.poses] == [p.matrix.tolist() for p in from_message.poses]
+    assert from_message.ros is not None and from_message.ros["poses"][0]["header"]["stamp"] == {
+        "sec": 1,
+        "nanosec": 500_000_000,
+    }
