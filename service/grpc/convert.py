@@ -11,8 +11,14 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
+from screwmetric.errors import InvalidInputError, InvalidPointsError
+from service.convert import points_from_bytes
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.grpc.gen.screwgrasp.v1.wire_codec import body_to_message, message_to_body
+from service.ros import cloud_from_cdr, with_cloud_header
 from service.schemas import MetricRequest, PlanParams
 
 
@@ -24,6 +30,29 @@ def plan_params_from_proto(msg: pb.PlanRequest) -> PlanParams:
     if "screws" not in data:
         data.setdefault("screw", {})
     return PlanParams.model_validate(data)
+
+
+def plan_request_from_proto(msg: pb.PlanRequest) -> tuple[NDArray[np.float64], PlanParams]:
+    """The points and validated parameters of a plan request.
+
+    The points are ``points`` (packed float32 xyz) or ``pointcloud2`` (a CDR-serialised
+    PointCloud2, whose header gives ``frame_id`` and ``stamp_ns``: :mod:`service.ros`), not both.
+
+    Raises:
+        InvalidPointsError: both given, or either malformed.
+        InvalidInputError: ``format=ros``, which answers JSON messages (HTTP and the CLI).
+    """
+    params = plan_params_from_proto(msg)
+    if params.format == "ros":
+        raise InvalidInputError(
+            "format=ros answers JSON messages: ask it over HTTP or the CLI; gRPC answers typed poses", field="format"
+        )
+    if not msg.pointcloud2:
+        return points_from_bytes(msg.points), params
+    if msg.points:
+        raise InvalidPointsError("give points or pointcloud2, not both", field="points")
+    cloud = cloud_from_cdr(msg.pointcloud2)
+    return cloud.points, with_cloud_header(params, cloud)
 
 
 def metric_request_from_proto(msg: pb.MetricRequest) -> MetricRequest:

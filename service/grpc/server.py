@@ -21,19 +21,17 @@ import pydantic
 from grpc_health.v1 import health, health_pb2, health_pb2_grpc
 from grpc_reflection.v1alpha import reflection
 
-from screwmetric.errors import InvalidInputError, InvalidPointsError, ScrewGraspError
+from screwmetric.errors import InvalidInputError, ScrewGraspError
 from service.auth import check_bearer
-from service.convert import points_from_bytes
 from service.errors import status_of
 from service.grpc.convert import (
     metric_request_from_proto,
     metric_response_to_proto,
-    plan_params_from_proto,
+    plan_request_from_proto,
     plan_response_to_proto,
 )
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.grpc.gen.screwgrasp.v1 import planner_pb2_grpc as pb_grpc
-from service.ros import cloud_from_cdr, with_cloud_header
 from service.settings import ServiceSettings
 from service.state import ServiceState
 from service.usecases import deadline_for, metric_body, plan_body
@@ -82,24 +80,12 @@ class GraspPlannerServicer(pb_grpc.GraspPlannerServicer):
         context.abort(grpc_code(exc), f"{exc.code}: {exc.message}")
 
     def Plan(self, request: pb.PlanRequest, context: grpc.ServicerContext) -> pb.PlanResponse:  # noqa: N802
-        """Plan the region and poses (points as packed float32 xyz)."""
+        """Plan the region and poses (points as packed float32 xyz, or a serialised PointCloud2)."""
 
         def work() -> pb.PlanResponse:
             remaining = context.time_remaining()
             deadline = deadline_for(self.settings, remaining)
-            params = plan_params_from_proto(request)
-            if request.pointcloud2:
-                if request.points:
-                    raise InvalidPointsError("give points or pointcloud2, not both", field="points")
-                cloud = cloud_from_cdr(request.pointcloud2)
-                points, params = cloud.points, with_cloud_header(params, cloud)
-            else:
-                points = points_from_bytes(request.points)
-            if params.format == "ros":
-                raise InvalidInputError(
-                    "format=ros answers JSON messages: ask it over HTTP or the CLI; gRPC answers typed poses",
-                    field="format",
-                )
+            points, params = plan_request_from_proto(request)
             with self.state.plan_slots.hold(deadline) as admitted:
                 body, _ = plan_body(
                     self.state, self.settings, points, params, deadline=deadline, queued_ms=admitted.waited_ms
