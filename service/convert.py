@@ -18,7 +18,7 @@ from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_
 from screwmetric.geometry.se3 import pose_from_matrix, quaternions_from_rotations
 from screwmetric.socp.problem import GraspInstance, MetricParams, make_instance
 from screwmetric.socp.result import MetricResult
-from service.planner.gripper import Gripper
+from service.planner.gripper_catalogue import resolve_gripper
 from service.planner.task import ScrewSegment, Task, TaskLoad
 from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult, SequencePlan
 from service.schemas import (
@@ -148,7 +148,7 @@ def plan_params_to_domain(params: PlanParams) -> tuple[Task, PlanOptions]:
         grid_pitch=params.grid_pitch,
         threshold=params.threshold,
         max_poses=params.max_poses,
-        gripper=Gripper(**params.gripper.model_dump()),
+        gripper=resolve_gripper(params.gripper.name, params.gripper.model_dump(exclude={"name"}, exclude_none=True)),
         scorer=params.scorer,
         heuristic=params.heuristic,
         certify=params.certify,

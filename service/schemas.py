@@ -74,19 +74,24 @@ class ContactIn(WireModel):
 
 
 class GripperIn(WireModel):
-    """A parallel-jaw gripper; every field defaults to the Franka Panda hand."""
+    """A parallel-jaw gripper: a shipped description by name, with any lengths given over it.
+
+    ``name`` is ``franka_panda_hand`` (the default), ``robotiq_2f_85`` or ``robotiq_2f_140``
+    (docs/planner.md), or a name of your own with every length given (an inline description).
+    Lengths in metres, in the TCP frame; a length left out is the named description's.
+    """
 
     name: str = "franka_panda_hand"
-    max_opening: float = Field(0.08, gt=0)
-    finger_depth: float = Field(0.045, gt=0)
-    finger_tip: float = Field(0.009, gt=0)
-    finger_width: float = Field(0.022, gt=0)
-    finger_thickness: float = Field(0.013, gt=0)
-    palm_length: float = Field(0.21, gt=0)
-    palm_width: float = Field(0.065, gt=0)
-    palm_height: float = Field(0.0584, gt=0)
-    tcp_offset: float = Field(0.1034, gt=0)
-    clearance: float = Field(0.005, gt=0)
+    max_opening: float | None = Field(None, gt=0, description="Largest distance between the fingers' inner faces.")
+    finger_depth: float | None = Field(None, gt=0, description="How far the fingers reach in front of the palm.")
+    finger_tip: float | None = Field(None, gt=0, description="How far the fingertips extend past the TCP.")
+    finger_width: float | None = Field(None, gt=0, description="Finger size along the TCP's x axis.")
+    finger_thickness: float | None = Field(None, gt=0, description="Finger size along the closing axis.")
+    palm_length: float | None = Field(None, gt=0, description="Palm size along the closing axis.")
+    palm_width: float | None = Field(None, gt=0, description="Palm size along x.")
+    palm_height: float | None = Field(None, gt=0, description="Palm size along the approach (flange to palm face).")
+    tcp_offset: float | None = Field(None, gt=0, description="Flange to TCP along the approach.")
+    clearance: float | None = Field(None, gt=0, description="Opening beyond the object's width, per side.")
 
 
 #: The heavy parts a plan response leaves out unless ``include`` names them.

@@ -8,6 +8,7 @@ from screwgrasp.cli.bench import bench_app
 from screwgrasp.cli.cloud import cloud_app
 from screwgrasp.cli.datagen import datagen
 from screwgrasp.cli.fge import fge_app
+from screwgrasp.cli.gripper import gripper_app
 from screwgrasp.cli.metric import metric
 from screwgrasp.cli.model import model_app, train
 from screwgrasp.cli.numbers import numbers_app
@@ -33,6 +34,7 @@ app.command("train")(train)
 app.add_typer(model_app, name="model")
 app.add_typer(bench_app, name="bench")
 app.add_typer(cloud_app, name="cloud")
+app.add_typer(gripper_app, name="gripper")
 app.add_typer(numbers_app, name="numbers")
 
 

@@ -296,3 +296,18 @@ def test_plan_reads_a_bags_pointcloud2_as_the_same_points_in_a_file(real_clouds_
     assert a["ros"]["poses"][0]["header"]["stamp"] == {"sec": 9, "nanosec": 1}
     no_topic = runner.invoke(app, ["plan", str(bag), *args, "--json"])
     assert no_topic.exit_code == 2 and json.loads(no_topic.stdout)["error"]["field"] == "topic"
+
+
+def test_gripper_commands_list_the_hands_and_import_graspgens_yaml(tmp_path):
+    listed = runner.invoke(app, ["gripper", "list", "--json"])
+    assert listed.exit_code == 0, listed.output
+    assert set(json.loads(listed.stdout)) == {"franka_panda_hand", "robotiq_2f_85", "robotiq_2f_140"}
+    yaml_file = tmp_path / "robotiq_2f_85.yaml"
+    yaml_file.write_text("approach_direction: [0., 0., 1.]\nwidth: 0.085\ndepth: 0.130324\n")
+    imported = runner.invoke(app, ["gripper", "from-graspgen", str(yaml_file), "--base", "robotiq_2f_85"])
+    assert imported.exit_code == 0, imported.output
+    hand = json.loads(imported.stdout)
+    assert (hand["name"], hand["max_opening"], hand["tcp_offset"]) == ("robotiq_2f_85", 0.085, 0.130324)
+    assert hand["palm_height"] + hand["finger_depth"] == pytest.approx(0.130324)
+    bad = runner.invoke(app, ["gripper", "from-graspgen", str(yaml_file), "--base", "schunk"])
+    assert bad.exit_code == 2 and json.loads(bad.stdout)["error"]["field"] == "base"

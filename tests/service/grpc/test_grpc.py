@@ -202,3 +202,12 @@ def test_a_pointcloud2_plans_over_grpc_as_its_float32_points(stub):
     with pytest.raises(grpc.RpcError) as info:
         stub.Plan(both, timeout=30)
     assert error_of(info.value)["field"] == "points"
+
+
+def test_a_named_gripper_travels_by_name_and_an_incomplete_inline_one_is_refused(stub):
+    reply = stub.Plan(request_for(SCENE.points, TASK, gripper=pb.Gripper(name="robotiq_2f_140")), timeout=30)
+    assert reply.gripper.name == "robotiq_2f_140" and reply.gripper.max_opening == pytest.approx(0.14)
+    assert all(p.width <= 0.14 for p in reply.poses)
+    with pytest.raises(grpc.RpcError) as info:
+        stub.Plan(request_for(SCENE.points, TASK, gripper=pb.Gripper(name="lab_hand", max_opening=0.1)), timeout=30)
+    assert info.value.code() == grpc.StatusCode.INVALID_ARGUMENT and error_of(info.value)["field"] == "gripper"
