@@ -168,7 +168,8 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         ``cloud_filter`` (``robust`` or ``none``) and ``segment`` (``none``, or ``auto`` for a scene
         crop, with ``object_hint`` a point near the wanted object, shape (3,), metres) say how the
         service conditions the cloud; :attr:`PlanResult.cloud` reports what it kept and removed.
-        ``gripper`` overrides fields of the default Franka Panda hand (``{"max_opening": 0.085}``).
+        ``gripper`` names a shipped hand (``{"name": "robotiq_2f_85"}``; ``franka_panda_hand`` by
+        default) with any lengths over it (``{"max_opening": 0.085}``), or gives every length.
         ``rerank``: how many of the network's best cells the service solves by the exact SOCP and
         tries first (their poses carry :attr:`Pose.eta`; ``0``: the network's order alone).
         ``load``: the object's ``mass`` (kg), ``com``, and a task load, ``force`` (N) at ``point``
