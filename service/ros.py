@@ -230,6 +230,15 @@ def _pose(position: list[float], quaternion_xyzw: list[float]) -> dict[str, Any]
     return {"position": {"x": x, "y": y, "z": z}, "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}
 
 
+def _translation(stamp: dict[str, Any], vector: dict[str, float], distance: float) -> dict[str, Any]:
+    """A ``moveit_msgs/GripperTranslation``: ``distance`` along ``vector`` (at least half of it)."""
+    return {
+        "direction": {"header": stamp, "vector": vector},
+        "desired_distance": distance,
+        "min_distance": 0.5 * distance,
+    }
+
+
 def _posture(width: float, stamp: dict[str, Any]) -> dict[str, Any]:
     """A ``trajectory_msgs/JointTrajectory`` setting the two finger joints to half ``width`` each."""
     return {
@@ -278,21 +287,9 @@ def ros_answer(body: dict[str, Any], stamp_ns: int = 0) -> dict[str, Any]:
                 "grasp_posture": _posture(float(pose["width"]), stamp),
                 "grasp_pose": stamped,
                 "grasp_quality": float(pose["score"]),
-                "pre_grasp_approach": {
-                    "direction": {"header": stamp, "vector": approach},
-                    "desired_distance": distance,
-                    "min_distance": 0.5 * distance,
-                },
-                "post_grasp_retreat": {
-                    "direction": {"header": stamp, "vector": retreat},
-                    "desired_distance": distance,
-                    "min_distance": 0.5 * distance,
-                },
-                "post_place_retreat": {
-                    "direction": {"header": stamp, "vector": retreat},
-                    "desired_distance": distance,
-                    "min_distance": 0.5 * distance,
-                },
+                "pre_grasp_approach": _translation(stamp, approach, distance),
+                "post_grasp_retreat": _translation(stamp, retreat, distance),
+                "post_place_retreat": _translation(stamp, retreat, distance),
                 "max_contact_force": 0.0,
                 "allowed_touch_objects": [],
             }

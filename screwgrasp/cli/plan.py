@@ -11,6 +11,7 @@ from models.names import DEFAULT_MODEL
 from screwgrasp.cli.output import print_json, reported_errors
 
 if TYPE_CHECKING:
+    from service.ros import RosCloud
     from service.schemas import PlanParams
 
 Vec3Opt = tuple[float, float, float]
@@ -128,14 +129,8 @@ def _params(
     )
 
 
-def _cloud(
-    path: Path, topic: str | None, message: int, frame_id: str | None, stamp_ns: int | None
-) -> tuple[Any, str, int]:
-    """The points, frame and stamp of a cloud file, or of a bag's ``message``-th PointCloud2 on ``topic``.
-
-    A bag's header gives the frame and stamp unless the flags do; a ``--frame-id`` naming another
-    frame than the message's is refused (the points are in the message's frame).
-    """
+def _cloud(path: Path, topic: str | None, message: int) -> tuple[Any, RosCloud | None]:
+    """The points of a cloud file, or of a bag's ``message``-th PointCloud2 on ``topic`` (with the message)."""
     from screwmetric.errors import InvalidInputError
     from screwmetric.geometry import load_cloud
     from service.ros import is_bag, read_bag_cloud
@@ -143,15 +138,11 @@ def _cloud(
     if not is_bag(path):
         if topic is not None:
             raise InvalidInputError(f"--topic is for bags; {path.name} is a cloud file", field="topic")
-        return load_cloud(path).points, frame_id or "base", stamp_ns or 0
+        return load_cloud(path).points, None
     if topic is None:
         raise InvalidInputError(f"{path.name} is a bag: name its PointCloud2 topic with --topic", field="topic")
     cloud = read_bag_cloud(path, topic, message)
-    if frame_id is not None and cloud.frame_id and frame_id != cloud.frame_id:
-        raise InvalidInputError(
-            f"--frame-id {frame_id!r} is not the PointCloud2's frame {cloud.frame_id!r}", field="frame_id"
-        )
-    return cloud.points, frame_id or cloud.frame_id or "base", cloud.stamp_ns if stamp_ns is None else stamp_ns
+    return cloud.points, cloud
 
 
 def plan(
@@ -223,7 +214,7 @@ def plan(
     from screwmetric.geometry.screw import Screw
     from service.convert import plan_params_to_domain, plan_result_to_wire
     from service.planner.pipeline import network_scorer, plan_task
-    from service.ros import ros_answer
+    from service.ros import ros_answer, with_cloud_header
     from service.schemas import INCLUDE_PARTS
 
     with reported_errors(as_json):
@@ -243,8 +234,11 @@ def plan(
             **({} if contact is None else {"contact": _json_object(contact, "--contact", "contact")}),
             **({} if screws is None else {"screws": _screws(screws)}),
         }
-        points, flags["frame_id"], flags["stamp_ns"] = _cloud(cloud, topic, message, frame_id, stamp_ns)
+        points, message_cloud = _cloud(cloud, topic, message)
+        flags |= {k: v for k, v in (("frame_id", frame_id), ("stamp_ns", stamp_ns)) if v is not None}
         params = _params(screw_axis, screw_point, up, env_contact, object_hint, cloud_filter, segment, **flags)
+        if message_cloud is not None:  # a bag's message: its header's frame and stamp, as over HTTP
+            params = with_cloud_header(params, message_cloud)
         task, options = plan_params_to_domain(params)
         pair_scorer = network_scorer(model) if options.scorer == "network" else None
         result = plan_task(points, task, options, scorer=pair_scorer)
