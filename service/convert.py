@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import base64
-import binascii
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from screwmetric.errors import InvalidInputError, InvalidPointsError, InvalidScrewError
+from screwmetric.errors import InvalidInputError, InvalidScrewError
 from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.pivot import EnvContact
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
@@ -23,7 +20,6 @@ from service.planner.task import ScrewSegment, Task, TaskLoad
 from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult, SequencePlan
 from service.schemas import (
     INCLUDE_PARTS,
-    CloudIn,
     IncludePart,
     LoadIn,
     MetricRequest,
@@ -32,6 +28,7 @@ from service.schemas import (
     PlanResponse,
     ScrewIn,
     ScrewSegmentIn,
+    TaskParams,
 )
 
 
@@ -69,16 +66,6 @@ def metric_result_to_wire(result: MetricResult) -> MetricResponse:
     return MetricResponse.model_validate(result.to_dict())
 
 
-def points_from_bytes(data: bytes) -> NDArray[np.float64]:
-    """Packed little-endian float32 x, y, z triples as an (N, 3) float64 array (no per-point objects)."""
-    if len(data) % 12:
-        raise InvalidPointsError(
-            f"points are float32 x, y, z triples (12 bytes a point); {len(data)} bytes is not a multiple of 12",
-            field="points",
-        )
-    return np.frombuffer(data, dtype="<f4").reshape(-1, 3).astype(np.float64)
-
-
 def screw_to_domain(screw: ScrewIn) -> Screw:
     """The validated screw of ``{axis, point}`` or ``{l, m}``.
 
@@ -109,7 +96,7 @@ def _segment_to_domain(segment: ScrewSegmentIn, index: int) -> ScrewSegment:
     return ScrewSegment(screw, float(segment.angle), _env_contacts(segment.env_contacts))
 
 
-def task_to_domain(params: PlanParams) -> Task:
+def task_to_domain(params: TaskParams) -> Task:
     """The request's task: its ``screw``, or its ``screws`` as segments (exactly one of them).
 
     Raises:
@@ -134,31 +121,36 @@ def single_screw(task: Task) -> Screw:
     raise InvalidInputError("this operation takes one task screw (screw), not a sequence (screws)", field="screws")
 
 
-def plan_params_to_domain(params: PlanParams) -> tuple[Task, PlanOptions]:
-    """The task and planner options of a plan request (everything but the points)."""
-    task = task_to_domain(params)
+def task_options(params: TaskParams) -> PlanOptions:
+    """The options every request about one object's cloud sets: conditioning, the hand, the load, the contact model."""
     options = PlanOptions(
-        up=(params.up[0], params.up[1], params.up[2]),
+        up=_vec3(params.up),
         cloud_filter=params.cloud_filter,
         segment=params.segment,
-        object_hint=None
-        if params.object_hint is None
-        else (params.object_hint[0], params.object_hint[1], params.object_hint[2]),
+        object_hint=None if params.object_hint is None else _vec3(params.object_hint),
         bbox_method=params.bbox_method,
-        grid_pitch=params.grid_pitch,
-        threshold=params.threshold,
-        max_poses=params.max_poses,
         gripper=resolve_gripper(params.gripper.name, params.gripper.model_dump(exclude={"name"}, exclude_none=True)),
-        scorer=params.scorer,
-        heuristic=params.heuristic,
-        certify=params.certify,
-        rerank=params.rerank,
         env_contacts=_env_contacts(params.env_contacts),
         load=None if params.load is None else _load_to_domain(params.load),
     )
     if params.contact is not None:
         options = replace(options, params=replace(options.params, **params.contact.model_dump()))
-    return task, options
+    return options
+
+
+def plan_params_to_domain(params: PlanParams) -> tuple[Task, PlanOptions]:
+    """The task and planner options of a plan request (everything but the points)."""
+    options = replace(
+        task_options(params),
+        grid_pitch=params.grid_pitch,
+        threshold=params.threshold,
+        max_poses=params.max_poses,
+        scorer=params.scorer,
+        heuristic=params.heuristic,
+        certify=params.certify,
+        rerank=params.rerank,
+    )
+    return task_to_domain(params), options
 
 
 def _vec3(values: Sequence[float]) -> tuple[float, float, float]:
@@ -367,31 +359,3 @@ CONVENTIONS = {
     "quaternion": "xyzw",
     "tcp": "z = approach (into the object), y = closing direction, x = y x z; origin midway between the fingertips",
 }
-
-
-def cloud_to_wire(points: NDArray[np.floating[Any]]) -> CloudIn:
-    """A cloud as the packed base64 float32 form of trial files.
-
-    Args:
-        points: Shape (N, 3), metres.
-    """
-    arr = np.ascontiguousarray(np.asarray(points, dtype="<f4").reshape(-1, 3))
-    return CloudIn(count=int(arr.shape[0]), data=base64.b64encode(arr.tobytes()).decode("ascii"))
-
-
-def cloud_to_domain(cloud: CloudIn) -> NDArray[np.float64]:
-    """Decode a trial's cloud to an (N, 3) float64 array.
-
-    Raises:
-        InvalidPointsError: bad base64 or a length that disagrees with ``count``.
-    """
-    try:
-        raw = base64.b64decode(cloud.data, validate=True)
-    except (binascii.Error, ValueError) as exc:
-        raise InvalidPointsError("cloud.data is not valid base64", field="cloud.data") from exc
-    points = points_from_bytes(raw)
-    if points.shape[0] != cloud.count:
-        raise InvalidPointsError(
-            f"cloud.count is {cloud.count} but cloud.data holds {points.shape[0]} points", field="cloud.count"
-        )
-    return points

@@ -100,21 +100,10 @@ IncludePart = Literal["grid", "region_points", "point_scores"]
 INCLUDE_PARTS: tuple[IncludePart, ...] = ("grid", "region_points", "point_scores")
 
 
-class PlanParams(WireModel):
-    """Plan parameters (everything of a plan request but the points)."""
+class TaskParams(WireModel):
+    """What every request about one object's cloud gives: its frame, the task, conditioning, the hand, the physics."""
 
     frame_id: str = Field("base", description="Name of the request frame; poses are returned in it.")
-    stamp_ns: int = Field(
-        0,
-        ge=0,
-        description="When the cloud was seen, nanoseconds (a PointCloud2 body's header.stamp): the stamp of the "
-        "poses answered with format=ros (0: none, tf2's 'latest').",
-    )
-    format: Literal["screwgrasp", "ros"] = Field(
-        "screwgrasp",
-        description="ros: the answer's ros holds the poses as geometry_msgs/PoseStamped and moveit_msgs/Grasp "
-        "(JSON, HTTP and the CLI; gRPC answers typed poses and refuses it).",
-    )
     screw: ScrewIn | None = Field(None, description="The task screw (one segment); give it or screws.")
     screws: list[ScrewSegmentIn] | None = Field(
         None,
@@ -136,6 +125,35 @@ class PlanParams(WireModel):
         None, description="A point near the wanted object, request frame, metres (with segment=auto)."
     )
     bbox_method: Literal["gravity", "minimal", "pca"] = "gravity"
+    env_contacts: list[EnvContactIn] = Field(default_factory=list, description="Environment contacts, request frame.")
+    gripper: GripperIn = Field(default_factory=GripperIn)
+    load: LoadIn | None = Field(
+        None,
+        description="The object's mass, centre of mass and task load (default: 0.5 kg at the box centre, no load); "
+        "a plan with one is scored by the exact SOCP.",
+    )
+    contact: ContactIn | None = Field(
+        None,
+        description="The metric's contact model (finger and table friction, torsion radius, the grasp force; "
+        "default: DESIGN.md's 0.3, 0.4, 0.01 m, 30 N); outside the network's training envelope the plan is "
+        "scored by the exact SOCP.",
+    )
+
+
+class PlanParams(TaskParams):
+    """Plan parameters (everything of a plan request but the points)."""
+
+    stamp_ns: int = Field(
+        0,
+        ge=0,
+        description="When the cloud was seen, nanoseconds (a PointCloud2 body's header.stamp): the stamp of the "
+        "poses answered with format=ros (0: none, tf2's 'latest').",
+    )
+    format: Literal["screwgrasp", "ros"] = Field(
+        "screwgrasp",
+        description="ros: the answer's ros holds the poses as geometry_msgs/PoseStamped and moveit_msgs/Grasp "
+        "(JSON, HTTP and the CLI; gRPC answers typed poses and refuses it).",
+    )
     grid_pitch: float = Field(0.01, ge=0.001, le=0.1, description="Grid spacing, metres.")
     threshold: float = Field(0.7, gt=0, le=1, description="Region threshold relative to the best occupied cell.")
     max_poses: int = Field(10, ge=1, le=200)
@@ -154,19 +172,6 @@ class PlanParams(WireModel):
         description="Heavy parts of the response to add (the default answer is lean): grid (every cell of every "
         "face pair), region_points (the region's point indices and scores), point_scores (every received point's "
         "score).",
-    )
-    env_contacts: list[EnvContactIn] = Field(default_factory=list, description="Environment contacts, request frame.")
-    gripper: GripperIn = Field(default_factory=GripperIn)
-    load: LoadIn | None = Field(
-        None,
-        description="The object's mass, centre of mass and task load (default: 0.5 kg at the box centre, no load); "
-        "a plan with one is scored by the exact SOCP.",
-    )
-    contact: ContactIn | None = Field(
-        None,
-        description="The metric's contact model (finger and table friction, torsion radius, the grasp force; "
-        "default: DESIGN.md's 0.3, 0.4, 0.01 m, 30 N); outside the network's training envelope the plan is "
-        "scored by the exact SOCP.",
     )
 
 

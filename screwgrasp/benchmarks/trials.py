@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from screwmetric.geometry.synthetic import box_scene
-from service.convert import cloud_to_wire
+from service.cloud_convert import cloud_to_wire
 from service.schemas import EnvContactIn, PlanParams, ScrewIn
 from service.worker.schemas import TrialIn
 

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from screwmetric.errors import InvalidInputError, InvalidPointsError
-from service.convert import points_from_bytes
+from service.cloud_convert import points_from_bytes
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.grpc.gen.screwgrasp.v1.wire_codec import body_to_message, message_to_body
 from service.ros import cloud_from_cdr, with_cloud_header

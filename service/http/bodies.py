@@ -30,7 +30,7 @@ from screwmetric.errors import (
     PayloadTooLargeError,
     UnsupportedMediaTypeError,
 )
-from service.convert import points_from_bytes
+from service.cloud_convert import points_from_bytes
 from service.ros import POINTCLOUD2_MEDIA_TYPE, cloud_from_cdr, with_cloud_header
 from service.schemas import PlanParams, PlanRequest, plan_option_names
 from service.validation import error_from_validation

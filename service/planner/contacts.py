@@ -87,6 +87,28 @@ class FaceCloud(NamedTuple):
     noise: float | None = None
 
 
+def outer_layer(outward: Array, band: float) -> tuple[float, NDArray[np.bool_]]:
+    """The outer surface of a group of points and which points make its layer (the rule of the module docstring).
+
+    The anchor is the :data:`OUTER_FRACTION` point from the outside, the layer the points at least
+    as far out as the anchor less ``band``, the surface the layer's median outward distance. The
+    cells' compiled kernel (:func:`_layer_surface`) measures the same rule on many groups at once.
+
+    Args:
+        outward: How far out each point is along the finger's outward direction, shape (n,),
+            metres, ``n >= 1``.
+        band: The layer's depth, metres.
+
+    Returns:
+        ``(surface, layer)``: the outward distance of the surface, metres, and the layer's
+        points, shape (n,).
+    """
+    ordered = np.sort(outward)[::-1]  # outermost first
+    anchor = ordered[int(np.floor(OUTER_FRACTION * (ordered.shape[0] - 1)))]
+    layer = outward >= anchor - band
+    return float(np.median(outward[layer])), layer
+
+
 @compiled
 def _layer_surface(v: Array, g: int, band: float) -> float:  # pragma: no cover - compiled
     """The surface of one group from its points' ``v = -outward`` (sorted here, in place).

@@ -18,19 +18,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from screwmetric.compiled import columns, compiled
-from screwmetric.errors import InvalidInputError, ObjectTooWideError, RequestTimeoutError
-from screwmetric.geometry.cloud import check_spans_volume, validate_points
-from screwmetric.geometry.conditioning import CloudReport, condition_cloud
+from screwmetric.errors import InvalidInputError, ObjectTooWideError
+from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.grid import FaceGrid, face_grid
-from screwmetric.geometry.obb import OrientedBox, fit_box, object_frame
+from screwmetric.geometry.obb import OrientedBox, object_frame
 from screwmetric.geometry.screw import Screw, transform_screw
 from screwmetric.geometry.se3 import invert, transform_points
-from screwmetric.geometry.segmentation import SupportPlane
 from screwmetric.socp.normalise import min_max
 from screwmetric.socp.problem import MetricParams
 from service.planner.clearance import SurfaceEnvelope
 from service.planner.collision import OccupancyGrid
 from service.planner.contacts import FaceCloud
+from service.planner.object_cloud import check_deadline, object_cloud
 from service.planner.scoring import PairScorer, SocpScorer, envelope_violations
 from service.planner.types import ContactFaces, PlanOptions
 
@@ -40,8 +39,6 @@ Array = NDArray[np.float64]
 SCENE_REACH = 0.35
 #: The hand's collision and clearance checks use at most this many of the cloud's points.
 HAND_CHECK_POINTS = 8000
-#: A support plane at most this far below the fitted box's bottom is where the object stands, metres.
-SUPPORT_GAP = 0.02
 
 
 @dataclass(frozen=True)
@@ -247,42 +244,6 @@ class PlanSetup:
     timing_ms: dict[str, float]
 
 
-def _stand_on(box: OrientedBox, plane: SupportPlane | None, up: Array) -> OrientedBox:
-    """The box with its bottom moved down onto the support plane it stands on.
-
-    The support's points are removed with a band above the plane (table noise, mask bleed), so
-    the object's lowest millimetres go with them; an object found standing on the plane reaches
-    down to it. A plane more than :data:`SUPPORT_GAP` below the box is not what it stands on.
-    """
-    if plane is None:
-        return box
-    k = int(np.argmax(np.abs(box.rotation.T @ up)))
-    axis = box.rotation[:, k] * np.sign(box.rotation[:, k] @ up)
-    along = float(plane.normal @ axis)
-    if along < 0.5:
-        return box
-    bottom = (plane.offset - float(plane.normal @ box.center)) / along  # plane along axis from the centre
-    half = 0.5 * float(box.extents[k])
-    if not (-half - SUPPORT_GAP <= bottom < -half):
-        return box
-    extents = box.extents.copy()
-    extents[k] = half - bottom
-    return OrientedBox(box.center + axis * 0.5 * (half + bottom), box.rotation, extents)
-
-
-def check_deadline(deadline: float | None, stage: str) -> None:
-    """Stop a plan whose ``deadline`` (a ``time.monotonic()`` time, or ``None``) has passed.
-
-    Raises:
-        RequestTimeoutError: past the deadline; ``stage`` is the one just finished.
-    """
-    if deadline is not None and time.monotonic() > deadline:
-        raise RequestTimeoutError(
-            f"the plan ran past its deadline (stopped after the {stage!r} stage); "
-            "send a smaller cloud or a coarser grid, or allow more time"
-        )
-
-
 def prepare(
     points: NDArray[np.floating[Any]], screw: Screw, opts: PlanOptions, *, deadline: float | None = None
 ) -> PlanSetup:
@@ -296,29 +257,8 @@ def prepare(
         clock[0] = now
         check_deadline(deadline, stage)
 
-    pts = validate_points(points, min_points=opts.min_points)
-    check_spans_volume(pts)  # before conditioning, so a planar cloud is named as such
-    up = np.asarray(opts.up, dtype=np.float64)
-    if up.shape != (3,) or not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
-        raise InvalidInputError(f"up must be a non-zero 3-vector, got {list(opts.up)}", field="up")
-    up = up / np.linalg.norm(up)
-    lap("validate")
-    conditioned = condition_cloud(
-        pts,
-        up,
-        cloud_filter=opts.cloud_filter,
-        segment=opts.segment,
-        object_hint=opts.object_hint,
-        min_points=opts.min_points,
-    )
-    kept = conditioned.points
-    lap("condition")
-    fit = fit_box(
-        kept, opts.bbox_method, up, "edge_fit" if opts.cloud_filter == "robust" else "min_max", conditioned.spacing
-    )
-    box = _stand_on(fit.box, conditioned.report.support_plane, up)
-    cloud = replace(conditioned.report, estimator=fit.estimator, noise=fit.noise)
-    lap("box")
+    obj = object_cloud(points, opts, lap)
+    box, kept, up = obj.box, obj.points, obj.up
     face_plans: list[FacePlan] = []
     for k, frame in enumerate(_candidate_faces(box, up, opts)):
         to_object = invert(frame.transform())
@@ -337,12 +277,12 @@ def prepare(
                 local,
                 point_cells,
                 occupied,
-                transform_points(to_object, conditioned.scene),
+                transform_points(to_object, obj.scene),
                 params=None if opts.load is None else opts.load.in_object(to_object, frame.center, opts.params),
             )
         )
     lap("faces")
-    return PlanSetup(kept, conditioned.indices, pts.shape[0], box, tuple(face_plans), cloud, timing)
+    return PlanSetup(kept, obj.indices, obj.received, box, tuple(face_plans), obj.cloud, timing)
 
 
 def scorer_for(setup: PlanSetup, scorer: PairScorer, params: MetricParams) -> tuple[PairScorer, str | None]:

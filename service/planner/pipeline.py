@@ -38,7 +38,8 @@ from screwmetric.geometry.screw import Screw
 from screwmetric.geometry.se3 import transform_points
 from screwmetric.socp.fast import solve_batch
 from service.planner.exact import scored_plans
-from service.planner.faces import FacePlan, PlanSetup, check_deadline, prepare
+from service.planner.faces import FacePlan, PlanSetup, prepare
+from service.planner.object_cloud import check_deadline
 from service.planner.poses import rank_poses
 from service.planner.scoring import NetworkScorer, PairScorer, SocpScorer
 from service.planner.sequence import (

@@ -43,8 +43,9 @@ from numpy.typing import NDArray
 
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.pivot import EnvContact
-from screwmetric.geometry.screw import screw_motion, transform_screw
+from screwmetric.geometry.screw import Screw, screw_motion, transform_screw
 from screwmetric.geometry.se3 import invert, transform_points
+from screwmetric.socp.problem import MetricParams
 from service.planner.exact import scored_plans
 from service.planner.faces import FacePlan, PlanSetup, env_in_object
 from service.planner.scoring import PairScorer, SocpScorer
@@ -88,22 +89,43 @@ def _moved_env(contacts: tuple[EnvContact, ...], motion: Array) -> tuple[EnvCont
     return tuple(out)
 
 
+def segment_in_object(
+    segment: ScrewSegment, motion: Array, to_object: Array, start: MetricParams, opts: PlanOptions
+) -> tuple[Screw, Array, Array, MetricParams | None]:
+    """``segment``'s task in an object-fixed frame {O} (``to_object``: ``T_O,request`` at the start).
+
+    Args:
+        segment: The segment (its screw fixed to the object, its contacts the world's).
+        motion: ``M_i``, the object's motion before the segment, request frame, shape (4, 4).
+        to_object: ``T_O,request``, shape (4, 4).
+        start: The task's SOCP parameters in {O} at the start (its load, fixed to the object).
+        opts: The plan's options (for the contacts' validation).
+
+    Returns:
+        ``(screw, env_points, env_normals, params)`` in {O}: shapes (E, 3) for the contacts;
+        ``params`` is ``start`` with gravity turned by ``M_i`` (module docstring), or ``None``
+        where the segment's gravity is the start's (a turn about the vertical).
+    """
+    env_p, env_n = env_in_object(replace(opts, env_contacts=_moved_env(segment.env_contacts, motion)), to_object)
+    rot_o = invert(to_object)[:3, :3]  # R_O
+    gravity = rot_o.T @ motion[:3, :3].T @ rot_o @ np.asarray(start.gravity)
+    params = None
+    if np.max(np.abs(gravity - np.asarray(start.gravity))) > GRAVITY_TOLERANCE:
+        params = start.with_updates(gravity=tuple(float(v) for v in gravity))
+    return transform_screw(to_object, segment.screw), env_p, env_n, params
+
+
 def segment_setup(setup: PlanSetup, segment: ScrewSegment, motion: Array, opts: PlanOptions) -> PlanSetup:
     """The plan's setup with ``segment``'s task on every face pair (``motion``: ``M_i``).
 
     The grid, the cloud and the hand's checks stay the plan's (the grasp is fixed to the object).
     """
-    env = replace(opts, env_contacts=_moved_env(segment.env_contacts, motion))
     faces = []
     for fp in setup.faces:
-        env_p, env_n = env_in_object(env, fp.to_object)
-        rot_o = invert(fp.to_object)[:3, :3]  # R_O
-        start = fp.task_params(opts.params)  # the plan's load, fixed to the object, moves with it
-        gravity = rot_o.T @ motion[:3, :3].T @ rot_o @ np.asarray(start.gravity)
-        params = fp.params
-        if np.max(np.abs(gravity - np.asarray(start.gravity))) > GRAVITY_TOLERANCE:
-            params = start.with_updates(gravity=tuple(float(v) for v in gravity))
-        screw = transform_screw(fp.to_object, segment.screw)
+        screw, env_p, env_n, params = segment_in_object(
+            segment, motion, fp.to_object, fp.task_params(opts.params), opts
+        )
+        params = fp.params if params is None else params
         faces.append(replace(fp, screw=screw, env_points=env_p, env_normals=env_n, params=params))
     return replace(setup, faces=tuple(faces))
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from service.convert import cloud_to_domain, plan_params_to_domain, single_screw
+from service.cloud_convert import cloud_to_domain
+from service.convert import plan_params_to_domain, single_screw
 from service.worker.schemas import ErrorOut, EvaluationOut, FgeOut, TrialIn
 from service.worker.store import Evaluation
 from service.worker.trial import Trial

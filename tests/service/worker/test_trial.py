@@ -8,7 +8,7 @@ from screwgrasp_client.trials import write_trial
 
 from screwgrasp.benchmarks.trials import synthetic_trial
 from screwmetric.errors import InvalidInputError, InvalidPointsError
-from service.convert import cloud_to_domain, cloud_to_wire
+from service.cloud_convert import cloud_to_domain, cloud_to_wire
 from service.worker.convert import trial_to_domain
 from service.worker.trial import list_trials, read_trial
 

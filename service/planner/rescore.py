@@ -1,0 +1,379 @@
+"""Re-scoring given grasps: the fingers closed on the cloud, and the task's SOCP at the contacts.
+
+A grasp from any generator, as ``T_request,tcp`` in our TCP convention
+(:mod:`service.planner.grasp_conventions` converts the others), is scored on the object's
+conditioned cloud (:func:`~service.planner.object_cloud.object_cloud`) with no box model of the
+object, so it works on mugs, bottles and tools as on boxes. In the TCP frame (``y`` the closing
+axis, ``z`` the approach):
+
+1. **Closing.** The pads sweep the slab ``|x| <= finger_width / 2``,
+   ``-finger_depth <= z <= finger_tip``; the fingers start open at ``opening / 2`` (the given
+   opening, else the hand's largest) and close along ``-+y`` until they meet matter. Each pad
+   meets the outer surface of the slab's points between the fingers on its side: for the
+   ``+y`` pad the points ranked by ``o = y``, for the ``-y`` pad by ``o = -y``, measured as the
+   plan's contacts are (:func:`~service.planner.contacts.outer_layer`: the 10th percentile from
+   the outside, the median of the layer ``band`` deep below it). The contact is the layer's
+   centroid in ``x, z`` on that surface. Fewer than :data:`MIN_POINTS` points between the fingers:
+   ``no_contact``.
+2. **Normals.** The cloud's surface normal at each contact: the plane fitted to the kept points
+   within :data:`NORMAL_RADIUS` (the smallest principal axis of their covariance, the local fit
+   open3d's ``estimate_normals`` makes at every point; here only at two points a candidate),
+   turned to point into the object (against the pad's outward direction). A face parallel to the
+   pads gives the pads' own normal; a slanted one tilts the friction cone, so a squeeze there
+   holds less, which the SOCP sees.
+3. **Checks,** in this order (the first that fails is the candidate's ``reason``):
+   ``too_wide`` (the contacts are ``fit_margin`` short of the hand's opening or farther apart,
+   as a plan's face pairs must fit), ``collides`` (at least :data:`COLLISION_POINTS` points of the
+   object or of the scene's other objects inside the palm or a finger at the candidate's opening,
+   grown by ``collision_margin``; the opening is the pads' surfaces plus the hand's clearance, or
+   three noise sigmas where the cloud is that noisy, on the wider side, as the fingers are
+   symmetric about the TCP), ``below_support`` (a corner of the hand lower than
+   ``support_clearance`` above the box's bottom: the object stands on something there, as in a
+   plan).
+4. **The SOCP** (DESIGN.md section 4) of every graspable candidate, in one batch per segment, in
+   {O} of the object's box (origin at its centre, ``z`` = up, gravity ``-9.81 up``; the load's
+   mass and centre of mass, default 0.5 kg at the box centre). A sequence of screws scores each
+   segment with its gravity and environment contacts (:func:`~service.planner.sequence.segment_in_object`).
+5. **Ranking.** A candidate's score is its eta min-max normalised over the feasible graspable
+   candidates (one segment), or the least of those over the segments (a sequence; feasible means
+   in every segment). Graspable feasible candidates first, best score first (then eta); then the
+   graspable ones the SOCP finds infeasible; then the rest, in the order of their reasons and
+   then as given.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from screwmetric.geometry.obb import OrientedBox, object_frame
+from screwmetric.geometry.screw import Screw, transform_screw
+from screwmetric.geometry.se3 import invert, transform_points
+from screwmetric.socp.fast import solve_batch
+from screwmetric.socp.normalise import min_max
+from screwmetric.socp.problem import MetricParams
+from service.planner.contacts import BAND_MIN, BAND_SIGMAS, outer_layer
+from service.planner.faces import env_in_object
+from service.planner.gripper import Gripper, box_corners, hand_boxes, points_in_hand
+from service.planner.object_cloud import ObjectCloud, check_deadline, object_cloud
+from service.planner.sequence import check_segments, segment_in_object, segment_motions
+from service.planner.task import Task
+from service.planner.types import PlanOptions
+
+Array = NDArray[np.float64]
+
+#: Points between the fingers a candidate needs to have contacts.
+MIN_POINTS = 3
+#: Points inside the hand that make a collision (a stray or two is noise the filter left).
+COLLISION_POINTS = 3
+#: Radius of the cloud's plane fit at a contact, metres.
+NORMAL_RADIUS = 0.01
+#: Points the plane fit needs; with fewer the contact takes the pad's normal.
+NORMAL_POINTS = 5
+#: The open fingers pass this many noise sigmas (plus the collision margin) outside the contacts:
+#: a noisy face's outermost points are noise, not matter.
+NOISE_SIGMAS = 4.0
+#: Reasons a candidate cannot grasp, in the order they are checked (and ranked).
+REASONS = ("no_contact", "too_wide", "collides", "below_support")
+
+
+@dataclass(frozen=True)
+class ScoredGrasp:
+    """One candidate grasp, scored.
+
+    Attributes:
+        index: Its row in the request's grasps.
+        rank: Its place in the answer (0 = best).
+        reason: Why it cannot grasp (one of :data:`REASONS`), or ``None``.
+        detail: One line for people about ``reason``, or ``None``.
+        eta: SOCP eta at its contacts, N m (the least over a sequence's segments), or ``None``
+            (not graspable, or infeasible).
+        status: The SOCP's status (``optimal``, ``infeasible``, ...; over a sequence the first
+            segment's that is not optimal), or ``None`` where not solved.
+        score: Normalised over the feasible candidates, 0-1 (module docstring), or ``None``.
+        segment_etas: eta per segment, N m (``None`` where infeasible or not solved).
+        matrix: ``T_request,tcp`` in our TCP convention, shape (4, 4).
+        pregrasp_matrix: The pose backed off ``pregrasp_distance`` along the approach, (4, 4).
+        opening: How far to open the fingers before closing, metres.
+        width: Distance between the contacts along the closing axis, metres (0 without contacts).
+        contacts: The finger contacts, request frame, shape (2, 3) (``-y`` pad first; NaN
+            without contacts).
+        normals: Their inward unit normals, request frame, shape (2, 3) (NaN without contacts).
+    """
+
+    index: int
+    rank: int
+    reason: str | None
+    detail: str | None
+    eta: float | None
+    status: str | None
+    score: float | None
+    segment_etas: tuple[float | None, ...]
+    matrix: Array
+    pregrasp_matrix: Array
+    opening: float
+    width: float
+    contacts: Array
+    normals: Array
+
+    @property
+    def graspable(self) -> bool:
+        """Whether the fingers close on the object without a collision."""
+        return self.reason is None
+
+
+@dataclass(frozen=True)
+class ScoreResult:
+    """The candidates ranked, with the object they were scored on.
+
+    Attributes:
+        candidates: Every candidate, best first.
+        box: The conditioned cloud's box (its centre the default centre of mass), request frame.
+        object_frame: ``T_request,O`` of the SOCP's frame, shape (4, 4).
+        cloud: What conditioning kept and removed.
+        gripper: The hand the fingers were closed with.
+        timing_ms: ``validate``, ``condition``, ``box``, ``contacts``, ``socp``, ``total``.
+    """
+
+    candidates: tuple[ScoredGrasp, ...]
+    box: OrientedBox
+    object_frame: Array
+    cloud: Any
+    gripper: Gripper
+    timing_ms: dict[str, float]
+
+
+@dataclass(frozen=True)
+class _Closed:
+    """The fingers closed on one candidate, in the TCP frame; ``reason`` set when it cannot grasp."""
+
+    reason: str | None
+    detail: str | None
+    opening: float
+    contacts: Array  # (2, 3), -y pad first; NaN without contacts
+    normals: Array  # (2, 3) inward; NaN without contacts
+
+
+def _plane_normal(tree: cKDTree, points: Array, at: Array, inward: Array, band: float) -> Array:
+    """The unit normal of the cloud's surface at contact ``at``, pointing like the pad's ``inward`` normal.
+
+    The plane is fitted to the points within :data:`NORMAL_RADIUS` of ``at`` that lie within
+    ``band`` of it along ``inward`` (the surface the pad touches, not a face around an edge); with
+    fewer than :data:`NORMAL_POINTS` of them the contact takes ``inward``.
+    """
+    near = points[tree.query_ball_point(at, NORMAL_RADIUS)]
+    near = near[np.abs((near - at) @ inward) <= band]
+    if near.shape[0] < NORMAL_POINTS:
+        return inward
+    local = near - near.mean(axis=0)
+    _, vectors = np.linalg.eigh(local.T @ local)
+    normal = vectors[:, 0]
+    return normal if normal @ inward >= 0.0 else -normal
+
+
+def _close(
+    local: Array, scene: Array, gripper: Gripper, opts: PlanOptions, start: float, noise: float | None
+) -> _Closed:
+    """Close the fingers on ``local`` (TCP frame, (N, 3)) from an opening ``start`` (module docstring, 1 and 3)."""
+    g = gripper
+    nan = np.full((2, 3), np.nan)
+    x, y, z = local[:, 0], local[:, 1], local[:, 2]
+    slab = (np.abs(x) <= 0.5 * g.finger_width) & (z >= -g.finger_depth) & (z <= g.finger_tip)
+    between = local[slab & (np.abs(y) < 0.5 * start)]
+    if between.shape[0] < MIN_POINTS:
+        return _Closed("no_contact", f"the fingers close on {between.shape[0]} points of the cloud", start, nan, nan)
+    band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
+    contacts = np.empty((2, 3))
+    for side, sign in ((0, -1.0), (1, 1.0)):
+        surface, layer = outer_layer(sign * between[:, 1], band)
+        contacts[side] = (between[layer, 0].mean(), sign * surface, between[layer, 2].mean())
+    width = float(contacts[1, 1] - contacts[0, 1])
+    reach = max(float(contacts[1, 1]), float(-contacts[0, 1]))
+    fingers = hand_boxes(g, start)[1:]  # where the open fingers come down: matter in both is one wide object
+    both = all(int(points_in_hand(local, [f]).sum()) >= COLLISION_POINTS for f in fingers)
+    if width + opts.fit_margin > g.max_opening or both:
+        detail = (
+            f"the fingers meet {width:.3f} m apart with matter under both open fingers: the object is wider here "
+            f"than {g.name} opens ({g.max_opening:.3f} m, less a {opts.fit_margin:.3f} m margin)"
+        )
+        return _Closed("too_wide", detail, start, contacts, nan)
+    past = max(g.clearance, NOISE_SIGMAS * (noise or 0.0) + opts.collision_margin)
+    opening = float(min(start, 2.0 * (reach + past)))
+    boxes = hand_boxes(g, opening)
+    for name, cloud in (("the object", local), ("another object", scene)):
+        hits = int(points_in_hand(cloud, boxes, opts.collision_margin).sum())
+        if hits >= COLLISION_POINTS:
+            detail = f"{hits} points of {name} lie inside the hand open {opening:.3f} m"
+            return _Closed("collides", detail, opening, contacts, nan)
+    return _Closed(None, None, opening, contacts, nan)
+
+
+def _below_support(T_request_tcp: Array, gripper: Gripper, opening: float, obj: ObjectCloud, clearance: float) -> bool:
+    """Whether a corner of the hand lies lower than ``clearance`` above the bottom of the object's box."""
+    corners = np.concatenate([box_corners(b) for b in hand_boxes(gripper, opening)])
+    heights = transform_points(T_request_tcp, corners) @ obj.up
+    box = obj.box
+    bottom = float(box.center @ obj.up - 0.5 * np.abs(box.rotation.T @ obj.up) @ box.extents)
+    return bool(heights.min() < bottom + clearance)
+
+
+def _segments_in_object(
+    task: Task, to_object: Array, start: MetricParams, opts: PlanOptions
+) -> list[tuple[Screw, Array, Array, MetricParams]]:
+    """Every segment's ``(screw, env_points, env_normals, params)`` in {O}; one screw is one segment."""
+    if isinstance(task, Screw):
+        env_p, env_n = env_in_object(opts, to_object)
+        return [(transform_screw(to_object, task), env_p, env_n, start)]
+    check_segments(task)
+    motions = segment_motions(task)
+    out = []
+    for seg, motion in zip(task, motions, strict=False):
+        screw, env_p, env_n, params = segment_in_object(seg, motion, to_object, start, opts)
+        out.append((screw, env_p, env_n, start if params is None else params))
+    return out
+
+
+def score_grasps(
+    points: NDArray[np.floating[Any]],
+    task: Task,
+    T_request_tcp: Array,
+    opts: PlanOptions,
+    *,
+    openings: Array | None = None,
+    deadline: float | None = None,
+) -> ScoreResult:
+    """Score candidate grasps of one object's cloud for a task (module docstring).
+
+    Args:
+        points: The cloud, request frame, shape (N, 3), metres.
+        task: One screw, or a sequence of segments (:class:`~service.planner.task.ScrewSegment`).
+        T_request_tcp: The candidates in our TCP convention, shape (K, 4, 4).
+        opts: The cloud's conditioning, the hand, the load and the contact model (a plan's options).
+        openings: How far each candidate opens before closing, metres, shape (K,), or ``None``
+            for the hand's largest (capped at it).
+        deadline: A ``time.monotonic()`` time to stop by.
+
+    Raises:
+        InvalidPointsError, DegenerateCloudError, NoObjectFoundError: the cloud cannot be boxed.
+        InvalidInputError: a bad task, load or environment contact.
+        RequestTimeoutError: past ``deadline``.
+    """
+    timing: dict[str, float] = {}
+    clock = [time.perf_counter()]
+    begin = clock[0]
+
+    def lap(stage: str) -> None:
+        now = time.perf_counter()
+        timing[stage] = (now - clock[0]) * 1e3
+        clock[0] = now
+        check_deadline(deadline, stage)
+
+    obj = object_cloud(points, opts, lap)
+    g = opts.gripper
+    count = T_request_tcp.shape[0]
+    starts = (
+        np.full(count, g.max_opening) if openings is None else np.minimum(np.asarray(openings, float), g.max_opening)
+    )
+    tree = cKDTree(obj.points)
+    noise = obj.cloud.noise
+    band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
+    closed: list[_Closed] = []
+    for k in range(count):
+        to_tcp = invert(T_request_tcp[k])
+        c = _close(
+            transform_points(to_tcp, obj.points),
+            transform_points(to_tcp, obj.scene) if obj.scene.shape[0] else obj.scene,
+            g,
+            opts,
+            float(starts[k]),
+            noise,
+        )
+        if c.reason is None and _below_support(T_request_tcp[k], g, c.opening, obj, opts.support_clearance):
+            c = _Closed("below_support", "the hand reaches below the object's bottom", c.opening, c.contacts, c.normals)
+        if not np.isnan(c.contacts).any():
+            rot, shift = T_request_tcp[k, :3, :3], T_request_tcp[k, :3, 3]
+            world = c.contacts @ rot.T + shift
+            pads = np.stack([rot[:, 1], -rot[:, 1]])  # inward: the -y pad pushes along +y
+            normals = np.stack([_plane_normal(tree, obj.points, world[i], pads[i], band) for i in (0, 1)])
+            c = _Closed(c.reason, c.detail, c.opening, world, normals)
+        closed.append(c)
+    lap("contacts")
+
+    frame = object_frame(obj.box, obj.up, 0)
+    T_request_object = frame.transform()
+    to_object = invert(T_request_object)
+    start_params = opts.params.with_updates(gravity=tuple(float(v) for v in to_object[:3, :3] @ (-9.81 * obj.up)))
+    if opts.load is not None:
+        start_params = opts.load.in_object(to_object, obj.box.center, start_params)
+    segments = _segments_in_object(task, to_object, start_params, opts)
+    ok = np.array([c.reason is None for c in closed], dtype=bool)
+    etas = np.full((len(segments), count), np.nan)
+    statuses: list[list[str | None]] = [[None] * count for _ in segments]
+    if ok.any():
+        idx = np.flatnonzero(ok)
+        contacts_o = np.stack([transform_points(to_object, closed[i].contacts) for i in idx])
+        normals_o = np.stack([closed[i].normals @ to_object[:3, :3].T for i in idx])
+        for s, (screw, env_p, env_n, params) in enumerate(segments):
+            solved = solve_batch(contacts_o, normals_o, screw.l, env_p, env_n, params)
+            feasible = solved.feasible
+            etas[s, idx] = np.where(feasible, solved.eta, np.nan)
+            for j, i in enumerate(idx):
+                statuses[s][i] = str(solved.status[j])
+    lap("socp")
+    candidates = _ranked(closed, etas, statuses, T_request_tcp, opts)
+    timing["total"] = (time.perf_counter() - begin) * 1e3
+    return ScoreResult(candidates, obj.box, T_request_object, obj.cloud, g, timing)
+
+
+def _ranked(
+    closed: list[_Closed], etas: Array, statuses: list[list[str | None]], T_request_tcp: Array, opts: PlanOptions
+) -> tuple[ScoredGrasp, ...]:
+    """The candidates, scored and in the order of the module docstring (5)."""
+    count = len(closed)
+    feasible = np.all(np.isfinite(etas), axis=0)
+    scores = np.full(count, np.nan)
+    if feasible.any():
+        scores[feasible] = np.min(np.stack([min_max(row[feasible]) for row in etas]), axis=0)
+    least = np.where(feasible, np.min(np.where(np.isfinite(etas), etas, np.inf), axis=0), np.nan)
+
+    def key(i: int) -> tuple[int, float, float, int]:
+        c = closed[i]
+        if c.reason is not None:
+            return (2 + REASONS.index(c.reason), 0.0, 0.0, i)
+        if feasible[i]:
+            return (0, -scores[i], -least[i], i)
+        return (1, 0.0, 0.0, i)
+
+    out = []
+    for rank, i in enumerate(sorted(range(count), key=key)):
+        c = closed[i]
+        matrix = T_request_tcp[i]
+        pregrasp = matrix.copy()
+        pregrasp[:3, 3] -= opts.pregrasp_distance * matrix[:3, 2]
+        segment_statuses = [row[i] for row in statuses]
+        status = next((st for st in segment_statuses if st not in (None, "optimal")), segment_statuses[0])
+        width = 0.0 if np.isnan(c.contacts).any() else float((c.contacts[1] - c.contacts[0]) @ matrix[:3, 1])
+        out.append(
+            ScoredGrasp(
+                index=i,
+                rank=rank,
+                reason=c.reason,
+                detail=c.detail,
+                eta=float(least[i]) if feasible[i] else None,
+                status=status if c.reason is None else None,
+                score=float(scores[i]) if feasible[i] else None,
+                segment_etas=tuple(None if not np.isfinite(e) else float(e) for e in etas[:, i]),
+                matrix=matrix,
+                pregrasp_matrix=pregrasp,
+                opening=c.opening,
+                width=width,
+                contacts=c.contacts,
+                normals=c.normals,
+            )
+        )
+    return tuple(out)
