@@ -168,17 +168,18 @@ def _load_to_domain(load: LoadIn) -> TaskLoad:
 WIRE_DECIMALS = 6
 
 
-def _wire(values: Any) -> Any:
+def wire(values: Any) -> Any:
     """An array (or number) of geometry as plain JSON numbers, rounded to :data:`WIRE_DECIMALS`."""
     return np.round(np.asarray(values, dtype=np.float64), WIRE_DECIMALS).tolist()
 
 
-def _frame(matrix: np.ndarray) -> dict[str, list[float] | list[list[float]]]:
+def pose_frame_body(matrix: np.ndarray) -> dict[str, list[float] | list[list[float]]]:
+    """A rigid transform (4, 4) as a :class:`~service.schemas.PoseFrameOut`'s plain data."""
     pose = pose_from_matrix(matrix, validate=False)  # built by the planner as rigid transforms
     return {
-        "position": _wire(pose.position),
-        "quaternion_xyzw": _wire(pose.quaternion_xyzw),
-        "matrix": _wire(matrix),
+        "position": wire(pose.position),
+        "quaternion_xyzw": wire(pose.quaternion_xyzw),
+        "matrix": wire(matrix),
     }
 
 
@@ -199,23 +200,23 @@ def cloud_report_to_body(report: CloudReport) -> dict[str, Any]:
         "cloud_filter": report.cloud_filter,
         "segment": report.segment,
         "estimator": report.estimator,
-        "noise_m": None if report.noise is None else _wire(report.noise),
+        "noise_m": None if report.noise is None else wire(report.noise),
         "support_plane": None
         if plane is None
         else {
-            "normal": _wire(plane.normal),
-            "offset": _wire(plane.offset),
+            "normal": wire(plane.normal),
+            "offset": wire(plane.offset),
             "points": int(plane.points),
         },
     }
 
 
 def _grid_to_body(grid: GridCells) -> list[dict[str, Any]]:
-    columns = zip(grid.faces.tolist(), grid.ci.tolist(), grid.cj.tolist(), _wire(grid.score), strict=True)
+    columns = zip(grid.faces.tolist(), grid.ci.tolist(), grid.cj.tolist(), wire(grid.score), strict=True)
     return [
         {"faces": faces, "ci": ci, "cj": cj, "score": score, "occupied": occupied, "center": center}
         for (faces, ci, cj, score), occupied, center in zip(
-            columns, grid.occupied.tolist(), _wire(grid.center), strict=True
+            columns, grid.occupied.tolist(), wire(grid.center), strict=True
         )
     ]
 
@@ -228,11 +229,11 @@ def _region_to_body(result: PlanResult, with_points: bool) -> dict[str, Any]:
     scores = result.region_scores
     return {
         "count": int(result.region_indices.shape[0]),
-        "score_min": _wire(scores.min()) if scores.size else 0.0,
-        "score_max": _wire(scores.max()) if scores.size else 0.0,
-        "centroid": _wire(result.region_centroid),
+        "score_min": wire(scores.min()) if scores.size else 0.0,
+        "score_max": wire(scores.max()) if scores.size else 0.0,
+        "centroid": wire(result.region_centroid),
         "indices": result.region_indices.tolist() if with_points else [],
-        "scores": _wire(scores) if with_points else [],
+        "scores": wire(scores) if with_points else [],
     }
 
 
@@ -244,16 +245,16 @@ def _poses_to_body(poses: Sequence[GraspPose]) -> list[dict[str, Any]]:
     pregrasp = np.stack([p.pregrasp_matrix for p in poses])
     quaternions = quaternions_from_rotations(np.concatenate([matrix[:, :3, :3], pregrasp[:, :3, :3]]))
     columns = {
-        "score": _wire([p.score for p in poses]),
-        "position": _wire(matrix[:, :3, 3]),
-        "quaternion_xyzw": _wire(quaternions[: len(poses)]),
-        "matrix": _wire(matrix),
-        "pregrasp_position": _wire(pregrasp[:, :3, 3]),
-        "pregrasp_quaternion_xyzw": _wire(quaternions[len(poses) :]),
-        "approach": _wire(np.stack([p.approach for p in poses])),
-        "closing": _wire(np.stack([p.closing for p in poses])),
-        "width": _wire([p.width for p in poses]),
-        "contacts": _wire(np.stack([p.contacts for p in poses])),
+        "score": wire([p.score for p in poses]),
+        "position": wire(matrix[:, :3, 3]),
+        "quaternion_xyzw": wire(quaternions[: len(poses)]),
+        "matrix": wire(matrix),
+        "pregrasp_position": wire(pregrasp[:, :3, 3]),
+        "pregrasp_quaternion_xyzw": wire(quaternions[len(poses) :]),
+        "approach": wire(np.stack([p.approach for p in poses])),
+        "closing": wire(np.stack([p.closing for p in poses])),
+        "width": wire([p.width for p in poses]),
+        "contacts": wire(np.stack([p.contacts for p in poses])),
     }
     return [
         {
@@ -286,27 +287,27 @@ def plan_result_to_body(
     return {
         "frame_id": frame_id,
         "conventions": CONVENTIONS,
-        "object_frame": _frame(result.object_frame),
+        "object_frame": pose_frame_body(result.object_frame),
         "bounding_box": {
             "method": bbox_method,
-            "center": _wire(box.center),
-            "rotation": _wire(box.rotation),
-            "extents": _wire(box.extents),
+            "center": wire(box.center),
+            "rotation": wire(box.rotation),
+            "extents": wire(box.extents),
         },
         "contact_faces": [
             {
                 "index": f.index,
-                "normal": _wire(f.frame.rotation[:, 1]),
-                "width": _wire(f.width),
+                "normal": wire(f.frame.rotation[:, 1]),
+                "width": wire(f.width),
                 "grid_shape": list(f.grid_shape),
-                "object_frame": _frame(f.frame.transform()),
+                "object_frame": pose_frame_body(f.frame.transform()),
             }
             for f in result.contact_faces
         ],
         "include": parts,
         "grid": _grid_to_body(result.grid) if "grid" in parts else [],
         "region": _region_to_body(result, "region_points" in parts),
-        "point_scores": _wire(np.where(np.isfinite(result.point_scores), result.point_scores, REMOVED_POINT_SCORE))
+        "point_scores": wire(np.where(np.isfinite(result.point_scores), result.point_scores, REMOVED_POINT_SCORE))
         if "point_scores" in parts
         else [],
         "cloud": cloud_report_to_body(result.cloud),
@@ -323,7 +324,7 @@ def plan_result_to_body(
 
 def _sequence_to_body(sequence: SequencePlan) -> dict[str, Any]:
     segments = [
-        {"index": s.index, "object_pose": _frame(s.object_pose), "scorer": s.scorer}
+        {"index": s.index, "object_pose": pose_frame_body(s.object_pose), "scorer": s.scorer}
         | {"scorer_reason": s.scorer_reason, "region_cells": s.region_cells}
         for s in sequence.segments
     ]
@@ -333,8 +334,8 @@ def _sequence_to_body(sequence: SequencePlan) -> dict[str, Any]:
             {
                 "first": g.first,
                 "last": g.last,
-                "object_pose": _frame(g.object_pose),
-                "set_down_pose": None if g.set_down_pose is None else _frame(g.set_down_pose),
+                "object_pose": pose_frame_body(g.object_pose),
+                "set_down_pose": None if g.set_down_pose is None else pose_frame_body(g.set_down_pose),
                 "region_cells": g.region_cells,
                 "poses": _poses_to_body(g.poses),
             }

@@ -18,8 +18,11 @@ from screwmetric.errors import PayloadTooLargeError
 from screwmetric.socp import solve_fast, solve_reference
 from service.convert import metric_request_to_domain, metric_result_to_wire, plan_params_to_domain, plan_result_to_body
 from service.planner.pipeline import plan_task
+from service.planner.rescore import score_grasps
 from service.ros import ros_answer
 from service.schemas import MetricRequest, PlanParams
+from service.score_convert import score_params_to_domain, score_result_to_body
+from service.score_schemas import ScoreParams
 from service.settings import ServiceSettings
 from service.state import ServiceState
 
@@ -57,11 +60,7 @@ def plan_body(
         ScrewGraspError: any of the planner's errors about the request.
     """
     ready = state.require_ready()
-    if points.shape[0] > settings.max_points:
-        raise PayloadTooLargeError(
-            f"{points.shape[0]} points is over the limit of {settings.max_points}; downsample the cloud",
-            field="points",
-        )
+    _check_size(points, settings)
     task, options = plan_params_to_domain(params)
     scorer = ready.scorer if options.scorer == "network" else None
     planned = plan_task(points, task, options, scorer=scorer, deadline=deadline)
@@ -70,6 +69,42 @@ def plan_body(
     if params.format == "ros":
         body["ros"] = ros_answer(body, params.stamp_ns)
     return body, result.timing_ms
+
+
+def score_body(
+    state: ServiceState,
+    settings: ServiceSettings,
+    points: NDArray[np.float64],
+    params: ScoreParams,
+    *,
+    deadline: float,
+    queued_ms: float = 0.0,
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """Score candidate grasps: the :class:`~service.score_schemas.ScoreResponse` body and the stage timings.
+
+    Held in a plan slot like a plan (the same CPU), with the same limits and deadline; the
+    network is not used, but a service still loading answers ``not_ready`` for every request alike.
+
+    Raises:
+        NotReadyError, PayloadTooLargeError, RequestTimeoutError, ScrewGraspError: as :func:`plan_body`.
+    """
+    state.require_ready()
+    _check_size(points, settings)
+    task, T_request_tcp, openings, options = score_params_to_domain(params)
+    scored = score_grasps(points, task, T_request_tcp, options, openings=openings, deadline=deadline)
+    timing = {"queue": queued_ms, **scored.timing_ms}
+    body = score_result_to_body(
+        replace(scored, timing_ms=timing), params.frame_id, params.convention, params.bbox_method
+    )
+    return body, timing
+
+
+def _check_size(points: NDArray[np.float64], settings: ServiceSettings) -> None:
+    if points.shape[0] > settings.max_points:
+        raise PayloadTooLargeError(
+            f"{points.shape[0]} points is over the limit of {settings.max_points}; downsample the cloud",
+            field="points",
+        )
 
 
 def metric_body(request: MetricRequest) -> dict[str, Any]:

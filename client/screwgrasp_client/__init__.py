@@ -12,6 +12,7 @@ from screwgrasp_client.errors import (
 )
 from screwgrasp_client.evaluation import Evaluation
 from screwgrasp_client.http import AsyncGraspClient, GraspClient
+from screwgrasp_client.scoring import ScoredGrasp, ScoreResult
 from screwgrasp_client.types import (
     CloudReport,
     MetricResult,
@@ -37,6 +38,8 @@ __all__ = [
     "PlanResult",
     "Pose",
     "RequestTimeoutError",
+    "ScoreResult",
+    "ScoredGrasp",
     "SegmentPlan",
     "SequenceGrasp",
     "SequencePlan",

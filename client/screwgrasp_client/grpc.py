@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 
 from screwgrasp_client.bodies import EnvContacts, Vec, _metric_body, _points, plan_fields
 from screwgrasp_client.errors import GraspServiceError, error_for_status
+from screwgrasp_client.scoring import ScoreResult, score_fields
 from screwgrasp_client.types import MetricResult, PlanResult
 
 #: gRPC status code name -> the HTTP status the service uses for it.
@@ -86,6 +87,13 @@ class GrpcGraspClient:
         request = self._codec.body_to_message({**fields, "points": points_bytes}, self._pb.PlanRequest())
         reply = self._call(self._stub.Plan, request)
         return PlanResult.from_json(self._codec.message_to_body(reply))
+
+    def score(self, points: ArrayLike, grasps: ArrayLike, **options: Any) -> ScoreResult:
+        """As :meth:`screwgrasp_client.GraspClient.score`, over gRPC (points as packed float32)."""
+        fields = score_fields(grasps, options)
+        points_bytes = np.ascontiguousarray(_points(points), dtype="<f4").tobytes()
+        request = self._codec.body_to_message({**fields, "points": points_bytes}, self._pb.ScoreRequest())
+        return ScoreResult.from_json(self._codec.message_to_body(self._call(self._stub.Score, request)))
 
     def metric(
         self, *, c1: Vec, n1: Vec, c2: Vec, n2: Vec, l: Vec, env: EnvContacts | None = None, **params: Any

@@ -28,6 +28,7 @@ from screwgrasp_client.bodies import (
 )
 from screwgrasp_client.errors import GraspServiceError, ServiceUnavailableError, TransportError, error_for_status
 from screwgrasp_client.evaluation import Evaluation
+from screwgrasp_client.scoring import ScoreResult, build_score_request, score_fields
 from screwgrasp_client.types import MetricResult, PlanResult
 
 
@@ -197,6 +198,44 @@ class GraspClient(_Base[httpx.BaseTransport, httpx.Client]):
         args = build_pointcloud2_request(message, dict(options))
         return PlanResult.from_json(self._request("POST", "/v1/plan", **args))
 
+    def score(
+        self,
+        points: ArrayLike,
+        grasps: ArrayLike,
+        *,
+        convention: str | None = None,
+        widths: ArrayLike | None = None,
+        depths: ArrayLike | None = None,
+        screw_axis: Vec | None = None,
+        screw_point: Vec | None = None,
+        screw_l: Vec | None = None,
+        screw_m: Vec | None = None,
+        screws: Sequence[Mapping[str, Any]] | None = None,
+        env_contacts: EnvContacts | None = None,
+        up: Vec | None = None,
+        cloud_filter: str | None = None,
+        segment: str | None = None,
+        object_hint: Vec | None = None,
+        frame_id: str | None = None,
+        bbox_method: str | None = None,
+        gripper: Mapping[str, Any] | None = None,
+        load: Mapping[str, Any] | None = None,
+        contact: Mapping[str, Any] | None = None,
+    ) -> ScoreResult:
+        """Re-rank candidate grasps (K, 4, 4) of one object's cloud (N, 3) for a task screw (or ``screws``).
+
+        ``grasps`` are poses in ``convention`` (``screwgrasp``, our TCP, by default; ``graspgen``,
+        ``anygrasp``, ``contact_graspnet``, ``gpd``); ``widths`` (K,) the generator's openings, metres
+        (the fingers start there; default wide open); ``depths`` (K,) anygrasp's per-grasp depth.
+        The service closes the fingers on the cloud, solves the task's SOCP at the contacts and
+        answers every candidate ranked (:attr:`ScoreResult.candidates`; :attr:`ScoreResult.best`),
+        each with its eta, contacts, normals and, where it cannot grasp, the reason. The other
+        options are :meth:`plan`'s.
+        """
+        options = {k: v for k, v in locals().items() if k not in ("self", "points", "grasps")}
+        args = build_score_request(points, self.encoding, score_fields(grasps, options))
+        return ScoreResult.from_json(self._request("POST", "/v1/score", **args))
+
     def metric(
         self, *, c1: Vec, n1: Vec, c2: Vec, n2: Vec, l: Vec, env: EnvContacts | None = None, **params: Any
     ) -> MetricResult:
@@ -281,6 +320,11 @@ class AsyncGraspClient(_Base[httpx.AsyncBaseTransport, httpx.AsyncClient]):
         """As :meth:`GraspClient.plan_pointcloud2`."""
         args = build_pointcloud2_request(message, dict(options))
         return PlanResult.from_json(await self._request("POST", "/v1/plan", **args))
+
+    async def score(self, points: ArrayLike, grasps: ArrayLike, **options: Any) -> ScoreResult:
+        """As :meth:`GraspClient.score`."""
+        args = build_score_request(points, self.encoding, score_fields(grasps, options))
+        return ScoreResult.from_json(await self._request("POST", "/v1/score", **args))
 
     async def metric(
         self, *, c1: Vec, n1: Vec, c2: Vec, n2: Vec, l: Vec, env: EnvContacts | None = None, **params: Any

@@ -20,6 +20,7 @@ from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.grpc.gen.screwgrasp.v1.wire_codec import body_to_message, message_to_body
 from service.ros import cloud_from_cdr, with_cloud_header
 from service.schemas import MetricRequest, PlanParams
+from service.score_schemas import ScoreParams
 
 
 def plan_params_from_proto(msg: pb.PlanRequest) -> PlanParams:
@@ -71,3 +72,26 @@ def plan_response_to_proto(body: dict[str, Any]) -> pb.PlanResponse:
     Its ``ros`` is not carried: gRPC refuses ``format=ros`` (the servicer), so it is always null here.
     """
     return body_to_message({k: v for k, v in body.items() if k != "ros"}, pb.PlanResponse())
+
+
+def score_request_from_proto(msg: pb.ScoreRequest) -> tuple[NDArray[np.float64], ScoreParams]:
+    """The points (packed float32 xyz) and validated parameters of a score request."""
+    data: dict[str, Any] = message_to_body(msg, drop_empty=True)
+    data.pop("points", None)
+    if "screws" not in data:
+        data.setdefault("screw", {})
+    return points_from_bytes(msg.points), ScoreParams.model_validate(data)
+
+
+def score_response_to_proto(body: dict[str, Any]) -> pb.ScoreResponse:
+    """A score body (:func:`service.score_convert.score_result_to_body`) as its gRPC message.
+
+    A candidate without contacts has empty ``contacts`` and ``normals``; a segment without an eta
+    has NaN in ``segment_etas`` (repeated doubles hold no null).
+    """
+    candidates = []
+    for c in body["candidates"]:
+        if any(v is None for row in c["contacts"] for v in row):
+            c = {**c, "contacts": [], "normals": []}
+        candidates.append({**c, "segment_etas": [float("nan") if e is None else e for e in c["segment_etas"]]})
+    return body_to_message({**body, "candidates": candidates}, pb.ScoreResponse())

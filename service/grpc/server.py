@@ -1,4 +1,4 @@
-"""The gRPC server: ``screwgrasp.v1.GraspPlanner`` (Plan, Metric), health and reflection.
+"""The gRPC server: ``screwgrasp.v1.GraspPlanner`` (Plan, Metric, Score), health and reflection.
 
 It shares the HTTP service's :class:`~service.state.ServiceState` (one network per process), its
 validation and its use cases (:mod:`service.usecases`): a request becomes the same pydantic wire
@@ -29,12 +29,14 @@ from service.grpc.convert import (
     metric_response_to_proto,
     plan_request_from_proto,
     plan_response_to_proto,
+    score_request_from_proto,
+    score_response_to_proto,
 )
 from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
 from service.grpc.gen.screwgrasp.v1 import planner_pb2_grpc as pb_grpc
 from service.settings import ServiceSettings
 from service.state import ServiceState
-from service.usecases import deadline_for, metric_body, plan_body
+from service.usecases import deadline_for, metric_body, plan_body, score_body
 from service.validation import error_from_validation
 
 log = logging.getLogger("screwgrasp.grpc")
@@ -50,7 +52,7 @@ def grpc_code(exc: ScrewGraspError) -> grpc.StatusCode:
 
 
 class GraspPlannerServicer(pb_grpc.GraspPlannerServicer):
-    """Plan and Metric over gRPC: the same use cases as HTTP (:mod:`service.usecases`).
+    """Plan, Metric and Score over gRPC: the same use cases as HTTP (:mod:`service.usecases`).
 
     Args:
         state: The shared planner state.
@@ -91,6 +93,20 @@ class GraspPlannerServicer(pb_grpc.GraspPlannerServicer):
                     self.state, self.settings, points, params, deadline=deadline, queued_ms=admitted.waited_ms
                 )
             return plan_response_to_proto(body)
+
+        return self._guard(context, work)
+
+    def Score(self, request: pb.ScoreRequest, context: grpc.ServicerContext) -> pb.ScoreResponse:  # noqa: N802
+        """Re-rank candidate grasps for the task (points as packed float32 xyz), in a plan slot."""
+
+        def work() -> pb.ScoreResponse:
+            deadline = deadline_for(self.settings, context.time_remaining())
+            points, params = score_request_from_proto(request)
+            with self.state.plan_slots.hold(deadline) as admitted:
+                body, _ = score_body(
+                    self.state, self.settings, points, params, deadline=deadline, queued_ms=admitted.waited_ms
+                )
+            return score_response_to_proto(body)
 
         return self._guard(context, work)
 

@@ -18,9 +18,11 @@ from service.http.metrics import ServiceMetrics
 from service.http.responses import json_response
 from service.ros import POINTCLOUD2_MEDIA_TYPE
 from service.schemas import MetricRequest, MetricResponse, PlanRequest, PlanResponse
+from service.score_convert import score_points
+from service.score_schemas import ScoreRequest, ScoreResponse
 from service.settings import ServiceSettings
 from service.state import ServiceState
-from service.usecases import deadline_for, metric_body, plan_body
+from service.usecases import deadline_for, metric_body, plan_body, score_body
 from service.validation import error_from_validation
 from service.worker.convert import evaluation_to_body
 from service.worker.queue import EvaluationQueue
@@ -122,6 +124,33 @@ async def plan_route(
             settings, plan_body, state, settings, points, params, deadline=deadline, queued_ms=admitted.waited_ms
         )
     metrics.observe_stages(timing)
+    return _json(answer)
+
+
+@router.post(
+    "/v1/score",
+    response_model=ScoreResponse,
+    responses=_ERRORS,
+    summary="Re-rank candidate grasps of any generator by the task's SOCP, contacts found on the cloud",
+    dependencies=[Depends(require_token)],
+    openapi_extra={
+        "requestBody": {"required": True, "content": {"application/json": {"schema": _schema(ScoreRequest)}}}
+    },
+)
+async def score_route(
+    request: Request,
+    settings: ServiceSettings = Depends(get_settings),
+    state: ServiceState = Depends(get_state),
+) -> Response:
+    """``POST /v1/score``: a JSON :class:`~service.score_schemas.ScoreRequest` (``points`` or packed ``cloud``)."""
+    parsed = await _read_json(request, settings, ScoreRequest, "POST /v1/score")
+    points = score_points(parsed)
+    parsed.points = None  # drop the 10^4 Python lists now
+    deadline = deadline_for(settings)
+    async with state.plan_slots.hold_async(deadline) as admitted:  # a score is CPU work as a plan is
+        answer, _ = await _run(
+            settings, score_body, state, settings, points, parsed, deadline=deadline, queued_ms=admitted.waited_ms
+        )
     return _json(answer)
 
 

@@ -20,13 +20,18 @@ axis, ``z`` the approach):
    open3d's ``estimate_normals`` makes at every point; here only at two points a candidate),
    turned to point into the object (against the pad's outward direction). A face parallel to the
    pads gives the pads' own normal; a slanted one tilts the friction cone, so a squeeze there
-   holds less, which the SOCP sees.
+   holds less, which the SOCP sees. A surface facing more than :data:`EDGE_ANGLE_DEG` away from
+   the pad is an edge or a rim it presses on (a can's far side that the camera never saw, where
+   the pad meets the top's rim): that contact takes the pad's normal, at the outermost points.
 3. **Checks,** in this order (the first that fails is the candidate's ``reason``):
    ``too_wide`` (the contacts are ``fit_margin`` short of the hand's opening or farther apart,
-   as a plan's face pairs must fit), ``collides`` (at least :data:`COLLISION_POINTS` points of the
-   object or of the scene's other objects inside the palm or a finger at the candidate's opening,
-   grown by ``collision_margin``; the opening is the pads' surfaces plus the hand's clearance, or
-   three noise sigmas where the cloud is that noisy, on the wider side, as the fingers are
+   as a plan's face pairs must fit, or matter lies under both fingers as they come down open:
+   the object is wider there than the opening), ``collides`` (at least :data:`COLLISION_POINTS`
+   points of the object or of the scene's other objects inside the palm or a finger at the
+   candidate's opening, grown by ``collision_margin``; the fingers open the hand's clearance past
+   each side's outermost points, its :data:`MIN_POINTS`-th, not its layer's median: a face tilted
+   across the pad reaches past its median, and a noisy face's tail is at most those few points;
+   the wider side sets the opening, as the fingers are
    symmetric about the TCP), ``below_support`` (a corner of the hand lower than
    ``support_clearance`` above the box's bottom: the object stands on something there, as in a
    plan).
@@ -58,7 +63,7 @@ from screwmetric.socp.fast import solve_batch
 from screwmetric.socp.normalise import min_max
 from screwmetric.socp.problem import MetricParams
 from service.planner.contacts import BAND_MIN, BAND_SIGMAS, outer_layer
-from service.planner.faces import env_in_object
+from service.planner.faces import HAND_CHECK_POINTS, env_in_object
 from service.planner.gripper import Gripper, box_corners, hand_boxes, points_in_hand
 from service.planner.object_cloud import ObjectCloud, check_deadline, object_cloud
 from service.planner.sequence import check_segments, segment_in_object, segment_motions
@@ -75,9 +80,8 @@ COLLISION_POINTS = 3
 NORMAL_RADIUS = 0.01
 #: Points the plane fit needs; with fewer the contact takes the pad's normal.
 NORMAL_POINTS = 5
-#: The open fingers pass this many noise sigmas (plus the collision margin) outside the contacts:
-#: a noisy face's outermost points are noise, not matter.
-NOISE_SIGMAS = 4.0
+#: A contact's fitted surface facing farther than this from its pad is an edge the pad presses on, degrees.
+EDGE_ANGLE_DEG = 45.0
 #: Reasons a candidate cannot grasp, in the order they are checked (and ranked).
 REASONS = ("no_contact", "too_wide", "collides", "below_support")
 
@@ -157,6 +161,7 @@ class _Closed:
     opening: float
     contacts: Array  # (2, 3), -y pad first; NaN without contacts
     normals: Array  # (2, 3) inward; NaN without contacts
+    anchors: tuple[float, float] = (np.nan, np.nan)  # each side's MIN_POINTS-th outermost point, |y|
 
 
 def _plane_normal(tree: cKDTree, points: Array, at: Array, inward: Array, band: float) -> Array:
@@ -177,7 +182,7 @@ def _plane_normal(tree: cKDTree, points: Array, at: Array, inward: Array, band: 
 
 
 def _close(
-    local: Array, scene: Array, gripper: Gripper, opts: PlanOptions, start: float, noise: float | None
+    local: Array, sparse: Array, scene: Array, gripper: Gripper, opts: PlanOptions, start: float, noise: float | None
 ) -> _Closed:
     """Close the fingers on ``local`` (TCP frame, (N, 3)) from an opening ``start`` (module docstring, 1 and 3)."""
     g = gripper
@@ -189,28 +194,53 @@ def _close(
         return _Closed("no_contact", f"the fingers close on {between.shape[0]} points of the cloud", start, nan, nan)
     band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
     contacts = np.empty((2, 3))
+    anchors = [np.nan, np.nan]
     for side, sign in ((0, -1.0), (1, 1.0)):
-        surface, layer = outer_layer(sign * between[:, 1], band)
+        outward = sign * between[:, 1]
+        surface, layer = outer_layer(outward, band)
+        anchors[side] = float(np.partition(outward, -MIN_POINTS)[-MIN_POINTS])  # a robust outermost point
         contacts[side] = (between[layer, 0].mean(), sign * surface, between[layer, 2].mean())
     width = float(contacts[1, 1] - contacts[0, 1])
-    reach = max(float(contacts[1, 1]), float(-contacts[0, 1]))
     fingers = hand_boxes(g, start)[1:]  # where the open fingers come down: matter in both is one wide object
-    both = all(int(points_in_hand(local, [f]).sum()) >= COLLISION_POINTS for f in fingers)
+    both = all(int(points_in_hand(sparse, [f]).sum()) >= COLLISION_POINTS for f in fingers)
     if width + opts.fit_margin > g.max_opening or both:
         detail = (
-            f"the fingers meet {width:.3f} m apart with matter under both open fingers: the object is wider here "
-            f"than {g.name} opens ({g.max_opening:.3f} m, less a {opts.fit_margin:.3f} m margin)"
+            f"the fingers meet {width:.3f} m apart with matter under both fingers open {start:.3f} m: the object "
+            f"is wider here than that ({g.name} opens {g.max_opening:.3f} m, less a {opts.fit_margin:.3f} m margin)"
         )
         return _Closed("too_wide", detail, start, contacts, nan)
-    past = max(g.clearance, NOISE_SIGMAS * (noise or 0.0) + opts.collision_margin)
-    opening = float(min(start, 2.0 * (reach + past)))
+    reach = max(anchors)  # the open fingers must pass outside the outermost points, not the layers' medians
+    opening = float(min(start, 2.0 * (reach + g.clearance)))
     boxes = hand_boxes(g, opening)
-    for name, cloud in (("the object", local), ("another object", scene)):
+    for name, cloud in (("the object", sparse), ("another object", scene)):
         hits = int(points_in_hand(cloud, boxes, opts.collision_margin).sum())
         if hits >= COLLISION_POINTS:
             detail = f"{hits} points of {name} lie inside the hand open {opening:.3f} m"
             return _Closed("collides", detail, opening, contacts, nan)
-    return _Closed(None, None, opening, contacts, nan)
+    return _Closed(None, None, opening, contacts, nan, (anchors[0], anchors[1]))
+
+
+def _with_normals(c: _Closed, T_request_tcp: Array, tree: cKDTree, points: Array, band: float) -> _Closed:
+    """``c`` in the request frame with its contacts' normals (module docstring, 2).
+
+    A side whose fitted surface faces more than :data:`EDGE_ANGLE_DEG` away from its pad is an
+    edge or a rim the pad presses on (the top's rim of a can whose far side the camera never
+    saw): the contact takes the pad's normal, at the side's :data:`MIN_POINTS`-th outermost point
+    (a rim has no layer to take the median of: inside its edge is the face seen edge-on), as a
+    flat pad on an edge does.
+    """
+    rot, shift = T_request_tcp[:3, :3], T_request_tcp[:3, 3]
+    local = c.contacts.copy()
+    normals = np.empty((2, 3))
+    for side, sign in ((0, -1.0), (1, 1.0)):
+        pad = -sign * rot[:, 1]  # inward: the -y pad pushes along +y
+        normal = _plane_normal(tree, points, rot @ local[side] + shift, pad, band)
+        if normal @ pad < np.cos(np.radians(EDGE_ANGLE_DEG)):
+            normal = pad
+            if np.isfinite(c.anchors[side]):
+                local[side, 1] = sign * c.anchors[side]
+        normals[side] = normal
+    return _Closed(c.reason, c.detail, c.opening, local @ rot.T + shift, normals, c.anchors)
 
 
 def _below_support(T_request_tcp: Array, gripper: Gripper, opening: float, obj: ObjectCloud, clearance: float) -> bool:
@@ -280,13 +310,16 @@ def score_grasps(
         np.full(count, g.max_opening) if openings is None else np.minimum(np.asarray(openings, float), g.max_opening)
     )
     tree = cKDTree(obj.points)
+    stride = max(1, -(-obj.points.shape[0] // HAND_CHECK_POINTS))  # the hand's checks: a plan's sparse cloud
     noise = obj.cloud.noise
     band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
     closed: list[_Closed] = []
     for k in range(count):
         to_tcp = invert(T_request_tcp[k])
+        local = transform_points(to_tcp, obj.points)
         c = _close(
-            transform_points(to_tcp, obj.points),
+            local,
+            local[::stride],
             transform_points(to_tcp, obj.scene) if obj.scene.shape[0] else obj.scene,
             g,
             opts,
@@ -296,11 +329,7 @@ def score_grasps(
         if c.reason is None and _below_support(T_request_tcp[k], g, c.opening, obj, opts.support_clearance):
             c = _Closed("below_support", "the hand reaches below the object's bottom", c.opening, c.contacts, c.normals)
         if not np.isnan(c.contacts).any():
-            rot, shift = T_request_tcp[k, :3, :3], T_request_tcp[k, :3, 3]
-            world = c.contacts @ rot.T + shift
-            pads = np.stack([rot[:, 1], -rot[:, 1]])  # inward: the -y pad pushes along +y
-            normals = np.stack([_plane_normal(tree, obj.points, world[i], pads[i], band) for i in (0, 1)])
-            c = _Closed(c.reason, c.detail, c.opening, world, normals)
+            c = _with_normals(c, T_request_tcp[k], tree, obj.points, band)
         closed.append(c)
     lap("contacts")
 
