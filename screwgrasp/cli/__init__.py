@@ -13,6 +13,7 @@ from screwgrasp.cli.metric import metric
 from screwgrasp.cli.model import model_app, train
 from screwgrasp.cli.numbers import numbers_app
 from screwgrasp.cli.plan import plan
+from screwgrasp.cli.score import score
 from screwgrasp.cli.serve import serve
 from screwgrasp.cli.sim import demo, sim_app
 
@@ -26,6 +27,7 @@ app = typer.Typer(
 app.command("serve")(serve)
 app.command("plan")(plan)
 app.command("metric")(metric)
+app.command("score")(score)
 app.add_typer(fge_app, name="fge")
 app.command("demo")(demo)
 app.add_typer(sim_app, name="sim")
