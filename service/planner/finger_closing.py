@@ -7,18 +7,22 @@ The steps 1-3 of :mod:`service.planner.rescore`, for one candidate grasp in the 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from screwmetric.compiled import compiled
 from screwmetric.geometry.se3 import transform_points
 from service.planner.contacts import BAND_MIN, BAND_SIGMAS, outer_layer
-from service.planner.gripper import Gripper, box_corners, hand_boxes, points_in_hand
+from service.planner.gripper import Gripper, HandBox, box_corners, hand_boxes
 from service.planner.object_cloud import ObjectCloud
 from service.planner.types import PlanOptions
 
 Array = NDArray[np.float64]
+#: A cloud as its x, y and z columns (:func:`screwmetric.compiled.columns`), the kernels' arguments.
+Columns = tuple[NDArray[Any], ...]
 
 #: Points between the fingers a candidate needs to have contacts.
 MIN_POINTS = 3
@@ -65,15 +69,99 @@ def plane_normal(tree: cKDTree, points: Array, at: Array, inward: Array, band: f
     return normal if normal @ inward >= 0.0 else -normal
 
 
+@compiled
+def _between(
+    x: Array, y: Array, z: Array, rot: Array, shift: Array, half_width: float, z_lo: float, z_hi: float, half: float
+) -> Array:  # pragma: no cover - compiled
+    """The points between the open fingers in the TCP frame, shape (M, 3).
+
+    Each point ``p`` (request frame, by column) is taken to the TCP frame, ``q = R^T (p - t)``,
+    and kept when ``|q_x| <= half_width``, ``z_lo <= q_z <= z_hi`` and ``|q_y| < half``.
+    """
+    out = np.empty((x.shape[0], 3))
+    m = 0
+    for k in range(x.shape[0]):
+        dx, dy, dz = x[k] - shift[0], y[k] - shift[1], z[k] - shift[2]
+        qx = rot[0, 0] * dx + rot[1, 0] * dy + rot[2, 0] * dz
+        if abs(qx) > half_width:
+            continue
+        qz = rot[0, 2] * dx + rot[1, 2] * dy + rot[2, 2] * dz
+        if qz < z_lo or qz > z_hi:
+            continue
+        qy = rot[0, 1] * dx + rot[1, 1] * dy + rot[2, 1] * dz
+        if abs(qy) < half:
+            out[m, 0], out[m, 1], out[m, 2] = qx, qy, qz
+            m += 1
+    return out[:m]
+
+
+@compiled
+def _group_hits(
+    x: Array, y: Array, z: Array, rot: Array, shift: Array, lo: Array, hi: Array, group: NDArray[np.int64], groups: int
+) -> NDArray[np.int64]:  # pragma: no cover - compiled
+    """Points inside any box of each group, shape (groups,): a point counts once a group.
+
+    Points by column in the request frame, taken to the TCP frame as in :func:`_between`; box
+    ``b`` spans ``lo[b]..hi[b]`` in the TCP frame and belongs to ``group[b]``.
+    """
+    counts = np.zeros(groups, np.int64)
+    seen = np.zeros(groups, np.bool_)
+    for k in range(x.shape[0]):
+        dx, dy, dz = x[k] - shift[0], y[k] - shift[1], z[k] - shift[2]
+        q0 = rot[0, 0] * dx + rot[1, 0] * dy + rot[2, 0] * dz
+        q1 = rot[0, 1] * dx + rot[1, 1] * dy + rot[2, 1] * dz
+        q2 = rot[0, 2] * dx + rot[1, 2] * dy + rot[2, 2] * dz
+        seen[:] = False
+        for b in range(lo.shape[0]):
+            if lo[b, 0] <= q0 <= hi[b, 0] and lo[b, 1] <= q1 <= hi[b, 1] and lo[b, 2] <= q2 <= hi[b, 2]:
+                seen[group[b]] = True
+        for g in range(groups):
+            if seen[g]:
+                counts[g] += 1
+    return counts
+
+
+def _hits(cloud: Columns, T_request_tcp: Array, groups: list[tuple[list[HandBox], float]]) -> list[int]:
+    """Points of ``cloud`` (request frame, by column) inside each group of hand boxes, each grown by its margin."""
+    boxes = [(b, g, margin) for g, (group, margin) in enumerate(groups) for b in group]
+    lo = np.array([b.lo - margin for b, _, margin in boxes])
+    hi = np.array([b.hi + margin for b, _, margin in boxes])
+    group = np.array([g for _, g, _ in boxes], dtype=np.int64)
+    rot, shift = np.ascontiguousarray(T_request_tcp[:3, :3]), np.ascontiguousarray(T_request_tcp[:3, 3])
+    return [int(v) for v in _group_hits(cloud[0], cloud[1], cloud[2], rot, shift, lo, hi, group, len(groups))]
+
+
 def close_fingers(
-    local: Array, sparse: Array, scene: Array, gripper: Gripper, opts: PlanOptions, start: float, noise: float | None
+    points: Columns,
+    sparse: Columns,
+    scene: Columns,
+    T_request_tcp: Array,
+    gripper: Gripper,
+    opts: PlanOptions,
+    start: float,
+    noise: float | None,
 ) -> ClosedFingers:
-    """Close the fingers on ``local`` (TCP frame, (N, 3)) from an opening ``start`` (module docstring, 1 and 3)."""
+    """Close the fingers of ``T_request_tcp`` from an opening ``start`` (module docstring of rescore, 1 and 3).
+
+    Args:
+        points: The object's kept cloud, request frame, as its x, y and z columns, metres.
+        sparse: At most :data:`~service.planner.faces.HAND_CHECK_POINTS` of them (the hand's checks).
+        scene: The scene's other objects, as columns.
+        T_request_tcp: The candidate, shape (4, 4).
+        gripper: The hand.
+        opts: ``fit_margin`` and ``collision_margin``.
+        start: The opening the fingers close from, metres.
+        noise: The cloud's depth noise, metres (widens the contacts' layer), or ``None``.
+
+    Returns:
+        The contacts in the TCP frame (their normals are :func:`with_normals`' to find).
+    """
     g = gripper
     nan = np.full((2, 3), np.nan)
-    x, y, z = local[:, 0], local[:, 1], local[:, 2]
-    slab = (np.abs(x) <= 0.5 * g.finger_width) & (z >= -g.finger_depth) & (z <= g.finger_tip)
-    between = local[slab & (np.abs(y) < 0.5 * start)]
+    rot, shift = np.ascontiguousarray(T_request_tcp[:3, :3]), np.ascontiguousarray(T_request_tcp[:3, 3])
+    between = _between(
+        points[0], points[1], points[2], rot, shift, 0.5 * g.finger_width, -g.finger_depth, g.finger_tip, 0.5 * start
+    )
     if between.shape[0] < MIN_POINTS:
         return ClosedFingers(
             "no_contact", f"the fingers close on {between.shape[0]} points of the cloud", start, nan, nan
@@ -87,22 +175,24 @@ def close_fingers(
         anchors[side] = float(np.partition(outward, -MIN_POINTS)[-MIN_POINTS])  # a robust outermost point
         contacts[side] = (between[layer, 0].mean(), sign * surface, between[layer, 2].mean())
     width = float(contacts[1, 1] - contacts[0, 1])
-    fingers = hand_boxes(g, start)[1:]  # where the open fingers come down: matter in both is one wide object
-    both = all(int(points_in_hand(sparse, [f]).sum()) >= COLLISION_POINTS for f in fingers)
-    if width + opts.fit_margin > g.max_opening or both:
+    reach = max(anchors)  # the open fingers must pass outside the outermost points, not the layers' medians
+    opening = float(min(start, 2.0 * (reach + g.clearance)))
+    left, right = hand_boxes(g, start)[1:]  # where the open fingers come down: matter in both is one wide object
+    hand = hand_boxes(g, opening)
+    margin = opts.collision_margin
+    under_left, under_right, hits = _hits(sparse, T_request_tcp, [([left], 0.0), ([right], 0.0), (hand, margin)])
+    if width + opts.fit_margin > g.max_opening or min(under_left, under_right) >= COLLISION_POINTS:
         detail = (
             f"the fingers meet {width:.3f} m apart with matter under both fingers open {start:.3f} m: the object "
             f"is wider here than that ({g.name} opens {g.max_opening:.3f} m, less a {opts.fit_margin:.3f} m margin)"
         )
         return ClosedFingers("too_wide", detail, start, contacts, nan)
-    reach = max(anchors)  # the open fingers must pass outside the outermost points, not the layers' medians
-    opening = float(min(start, 2.0 * (reach + g.clearance)))
-    boxes = hand_boxes(g, opening)
-    for name, cloud in (("the object", sparse), ("another object", scene)):
-        hits = int(points_in_hand(cloud, boxes, opts.collision_margin).sum())
-        if hits >= COLLISION_POINTS:
-            detail = f"{hits} points of {name} lie inside the hand open {opening:.3f} m"
-            return ClosedFingers("collides", detail, opening, contacts, nan)
+    name = "the object"
+    if hits < COLLISION_POINTS and scene[0].shape[0]:
+        hits, name = _hits(scene, T_request_tcp, [(hand, margin)])[0], "another object"
+    if hits >= COLLISION_POINTS:
+        detail = f"{hits} points of {name} lie inside the hand open {opening:.3f} m"
+        return ClosedFingers("collides", detail, opening, contacts, nan)
     return ClosedFingers(None, None, opening, contacts, nan, (anchors[0], anchors[1]))
 
 

@@ -56,6 +56,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from screwmetric.compiled import columns
 from screwmetric.geometry.obb import OrientedBox, object_frame
 from screwmetric.geometry.screw import Screw, transform_screw
 from screwmetric.geometry.se3 import invert, transform_points
@@ -210,18 +211,10 @@ def score_grasps(
     noise = obj.cloud.noise
     band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
     closed: list[ClosedFingers] = []
+    cloud, sparse = columns(obj.points), columns(obj.points[::stride])
+    scene = columns(obj.scene if obj.scene.shape[0] else np.zeros((0, 3)))
     for k in range(count):
-        to_tcp = invert(T_request_tcp[k])
-        local = transform_points(to_tcp, obj.points)
-        c = close_fingers(
-            local,
-            local[::stride],
-            transform_points(to_tcp, obj.scene) if obj.scene.shape[0] else obj.scene,
-            g,
-            opts,
-            float(starts[k]),
-            noise,
-        )
+        c = close_fingers(cloud, sparse, scene, T_request_tcp[k], g, opts, float(starts[k]), noise)
         if c.reason is None and below_support(T_request_tcp[k], g, c.opening, obj, opts.support_clearance):
             c = ClosedFingers(
                 "below_support", "the hand reaches below the object's bottom", c.opening, c.contacts, c.normals
