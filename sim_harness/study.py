@@ -14,7 +14,8 @@ cylinders and models):
   task-agnostic baseline — the feasible pose nearest the box centre among every pose the service
   finds (threshold 0.001, up to 200 poses);
 * **loaded tasks** (:mod:`sim_harness.loaded_tasks`): the same with the object carrying its load,
-  our plan told of it, and the top-down baseline (:mod:`sim_harness.baselines`) as well.
+  our plan told of it, and the top-down baseline (:mod:`sim_harness.baselines`) as well;
+* the **re-rank arms** (``StudyConfig.arms``, :mod:`sim_harness.rescore_arms`) on any executed trial.
 
 What the service gets is what a robot would send: each capture goes through the depth sensor
 model ``StudyConfig.sensor`` (``d415`` by default, :mod:`sim_harness.sensor`), and the merged
@@ -44,7 +45,7 @@ from screwgrasp_client.trials import make_trial, write_trial
 
 from screwmetric.errors import ScrewGraspError
 from screwmetric.geometry.obb import OrientedBox
-from sim_harness.baselines import BASELINES, baseline_order
+from sim_harness.baselines import baseline_order
 from sim_harness.camera import CameraConfig
 from sim_harness.capture import PartialCloud, capture_object_cloud
 from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_task, first_feasible
@@ -54,6 +55,7 @@ from sim_harness.loaded_tasks import eligible as loaded_eligible
 from sim_harness.objects import CATALOGUE, ObjectSpec
 from sim_harness.panda import MAX_OPENING
 from sim_harness.recording import StudyRecording
+from sim_harness.rescore_arms import ArmResults, RescoreArms, baseline_arms, sized_for
 from sim_harness.robot import PandaRobot
 from sim_harness.scene import DEFAULT_OBJECT_XY, SETTLE_STEPS, Scene
 from sim_harness.sensor import sensor_model
@@ -112,8 +114,10 @@ def study_objects(n: int | None = None) -> list[ObjectSpec]:
     return order[: len(order) if n is None else n]
 
 
-def eligible(spec: ObjectSpec, task: str) -> bool:
-    """Whether ``task`` suits an object: pivots boxes, pours and screws tall ones, loads containers."""
+def eligible(spec: ObjectSpec, task: str, kinds: tuple[str, ...] | None = None) -> bool:
+    """Whether ``task`` suits an object: pivots boxes, pours and screws tall ones, loads containers; or by kinds."""
+    if kinds is not None:
+        return spec.kind in kinds and sized_for(spec, task)
     if task in LOADED_TASKS:
         return loaded_eligible(spec, task)
     height = spec.extents[2]
@@ -160,6 +164,7 @@ class Study:
         # The sensor's draws come from their own stream, so the placements and screws of a seed
         # are the same whatever the sensor.
         self.sensor_rng = np.random.default_rng([self.config.seed, 415])
+        self.arms = RescoreArms(client, self.config.arms or (), self.config.seed)
 
     # --- one object on the table -------------------------------------------------------------
     def _spawn(self, scene: Scene, robot: PandaRobot, spec: ObjectSpec) -> None:
@@ -258,10 +263,8 @@ class Study:
             return TrialRecord(
                 trial_id, spec.name, task.name, len(cloud.points), 0.0, error=f"{exc.code}: {exc.message}"
             )
-        ours = base = top_down = None
-        rank = None
-        grasp = None
-        widened = False
+        ours = base = top_down = rank = grasp = None
+        widened, extra = False, ArmResults()
         if execute:
             state = scene.save_state()
             q_home = robot.joint_positions()
@@ -280,14 +283,11 @@ class Study:
             if self.config.baseline:
                 outcomes = {b: self._baseline(scene, robot, (state, q_home), cloud, task, b) for b in baselines}
                 base, top_down = outcomes.get("centre"), outcomes.get("top_down")
+                extra = self.arms.run(scene, robot, (state, q_home), cloud, task, trial_id, loaded)
             scene.restore_state(state)
             robot.set_joint_positions(q_home, opening=MAX_OPENING)
-        meta: dict[str, Any] = {
-            "plan_ms": plan_ms,
-            "renderer": scene.renderer,
-            "views": len(cloud.views),
-            "sensor": self.config.sensor,
-        }
+        meta: dict[str, Any] = {"plan_ms": plan_ms, "renderer": scene.renderer, "views": len(cloud.views)}
+        meta.update(sensor=self.config.sensor, **extra.meta)
         if ours is not None:
             meta.update(success=bool(ours["success"]), outcome=ours, pose_rank=rank, region_widened=widened)
         if base is not None:
@@ -309,6 +309,7 @@ class Study:
             rank,
             widened=widened,
             top_down=top_down,
+            arms=extra.outcomes,
         )
 
     def _baseline(
@@ -372,8 +373,8 @@ class Study:
                         records.append(rec)
                         self.progress(progress_line(rec))
             for name in (t for t in (*EXECUTED_TASKS, *LOADED_TASKS) if t in cfg.tasks):
-                pool = [o for o in study_objects() if eligible(o, name)]
-                for i in range(cfg.task_trials):
+                pool = [o for o in study_objects() if eligible(o, name, cfg.object_kinds)]
+                for i in range(cfg.task_trials if pool else 0):  # object kinds may leave a task no object
                     spec = pool[i % len(pool)]
                     trial_id = f"{spec.name}-{name}-{cfg.seed}-{i:02d}"
                     try:
@@ -381,7 +382,7 @@ class Study:
                     except ScrewGraspError as exc:  # e.g. no view saw the object: this trial fails, not the study
                         rec = TrialRecord(trial_id, spec.name, name, 0, 0.0, error=f"{exc.code}: {exc.message}")
                     else:
-                        bases = BASELINES if told is not None else ("centre",)
+                        bases = baseline_arms(cfg.arms, told is not None)
                         rec = self._trial(scene, robot, spec, cloud, task, trial_id, True, loaded=told, baselines=bases)
                     records.append(rec)
                     self.progress(progress_line(rec))

@@ -1,4 +1,4 @@
-"""What a simulated study runs (:class:`StudyConfig`): objects, screws, tasks, sensor, re-rank."""
+"""What a simulated study runs (:class:`StudyConfig`): objects, screws, tasks, sensor, re-rank, arms."""
 
 from __future__ import annotations
 
@@ -32,6 +32,12 @@ class StudyConfig:
         sensor: Depth sensor model of the captures, ``d415`` or ``ideal``.
         rerank: The plans' exact re-rank (the service's ``rerank`` option); ``None`` leaves the
             service's default.
+        arms: The arms executed on every executed trial, some of
+            :data:`~sim_harness.rescore_arms.ARMS` (``ours`` among them: it always runs); ``None``
+            runs today's: ours and the centre baseline, and the top-down one on loaded tasks.
+        object_kinds: Choose the executed and loaded tasks' objects by kind (some of ``box``,
+            ``cylinder``, ``urdf``): every object of those kinds of the task's size
+            (:func:`~sim_harness.rescore_arms.sized_for`); ``None``: today's eligibility.
     """
 
     objects: int = 40
@@ -46,10 +52,23 @@ class StudyConfig:
     max_poses: int = 50
     sensor: str = "d415"
     rerank: int | None = None
+    arms: tuple[str, ...] | None = None
+    object_kinds: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         from sim_harness.loaded_tasks import LOADED_TASKS
+        from sim_harness.rescore_arms import ARMS, OBJECT_KINDS
         from sim_harness.sequences import SEQUENCE_TASKS
+
+        for name, given, allowed in (("arms", self.arms, ARMS), ("object_kinds", self.object_kinds, OBJECT_KINDS)):
+            wrong = [a for a in given or () if a not in allowed]
+            if wrong or (given is not None and not given):
+                raise InvalidInputError(
+                    f"unknown {name} {', '.join(map(repr, wrong)) or '(none given)'}; use some of {', '.join(allowed)}",
+                    field=name,
+                )
+        if self.arms is not None and "ours" not in self.arms:
+            raise InvalidInputError("ours always runs: name it among the arms (e.g. ours,antipodal)", field="arms")
 
         known = ("random", *EXECUTED_TASKS, *LOADED_TASKS, *SEQUENCE_TASKS)
         unknown = [t for t in self.tasks if t not in known]

@@ -23,6 +23,7 @@ class TrialRecord:
         widened: The region had no feasible pose and the executed one came from the widened plan.
         error: Why the trial could not be planned, if so.
         top_down: Outcome with the top-down baseline's pose (loaded tasks; None otherwise).
+        arms: Outcomes of the re-rank arms (:mod:`sim_harness.rescore_arms`), by arm name.
     """
 
     trial_id: str
@@ -36,6 +37,7 @@ class TrialRecord:
     error: str | None = None
     widened: bool = False
     top_down: dict[str, Any] | None = None
+    arms: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -45,7 +47,8 @@ class StudySummary:
     Attributes:
         trials: Trial files written.
         executed: Trials executed.
-        by_task: ``{task: {"trials", "ours_success", "baseline_success", "ours_rate", "baseline_rate"}}``.
+        by_task: ``{task: {"trials", "ours_success", "baseline_success", "ours_rate", "baseline_rate"}}``,
+            with ``{arm}_success`` and ``{arm}_rate`` for the top-down baseline and the re-rank arms run.
         by_object: The same per ``object/task``.
         wall_s: Seconds.
         renderer: ``egl`` or ``tiny``.
@@ -76,6 +79,8 @@ def progress_line(rec: TrialRecord) -> str:
     base = "" if rec.baseline is None else f"; baseline {'ok' if rec.baseline['success'] else rec.baseline['stage']}"
     if rec.top_down is not None:
         base += f"; top-down {'ok' if rec.top_down['success'] else rec.top_down['stage']}"
+    for arm, out in rec.arms.items():
+        base += f"; {arm} {'ok' if out['success'] else out['stage']}"
     ours = "ok" if rec.ours["success"] else f"{rec.ours['stage']} {rec.ours['reason'][:60]}"
     return f"{rec.trial_id}: ours {ours}{base}"
 
@@ -95,6 +100,9 @@ def _rates(recs: list[TrialRecord]) -> dict[str, Any]:
     }
     if top:
         out.update(top_down_success=int(sum(top)), top_down_rate=sum(top) / len(top))
+    for arm in dict.fromkeys(a for r in recs for a in r.arms):
+        done = [r.arms[arm]["success"] for r in recs if arm in r.arms]
+        out.update({f"{arm}_success": int(sum(done)), f"{arm}_rate": sum(done) / len(done)})
     return out
 
 
@@ -133,8 +141,24 @@ def to_markdown(summary: StudySummary) -> str:
         base = f"{r['baseline_success']}/{r['executed']}" if r["baseline_rate"] is not None else "–"
         top = f"{r['top_down_success']}/{r['executed']}" if r.get("top_down_rate") is not None else "–"
         lines.append(f"| {task} | {r['trials']} | {r['executed']} | {ours} | {base} | {top} | {r['plan_errors']} |")
+    lines += _arms_table(summary)
     failures = [r for r in summary.records if r.ours is not None and not r.ours["success"]]
     if failures:
         lines += ["", "## Failures (ours)", "", "| trial | stage | reason |", "| --- | --- | --- |"]
         lines += [f"| {r.trial_id} | {r.ours['stage']} | {r.ours['reason'][:120]} |" for r in failures if r.ours]
     return "\n".join(lines) + "\n"
+
+
+def _arms_table(summary: StudySummary) -> list[str]:
+    """The re-rank arms' success per task beside ours (no lines when none ran)."""
+    arms = list(dict.fromkeys(a for r in summary.records for a in r.arms))
+    if not arms:
+        return []
+    head = " | ".join(arms)
+    lines = ["", "## Re-rank arms", "", f"| task | ours | {head} |", "| --- | ---: |" + " ---: |" * len(arms)]
+    for task, r in summary.by_task.items():
+        if not r["executed"]:
+            continue
+        cells = [f"{r[f'{a}_success']}/{r['executed']}" if f"{a}_success" in r else "–" for a in arms]
+        lines.append(f"| {task} | {r['ours_success']}/{r['executed']} | {' | '.join(cells)} |")
+    return lines

@@ -15,6 +15,21 @@ sim_app = typer.Typer(help="The PyBullet harness: camera, Panda, tasks, trial fi
 DEMO_CONFIG: dict[str, Any] = {"objects": 4, "screws": 3, "task_trials": 3, "seed": 0}
 #: Help of the --sensor option of both commands.
 SENSOR_HELP = "Depth sensor model of the captures: d415 (noise, flying pixels, holes, mask errors) or ideal."
+#: Help of the --arms option.
+ARMS_HELP = (
+    "Arms executed on every executed trial, ours among them: ours,centre,top_down,antipodal,antipodal_scored "
+    "(default: ours and centre, top_down too on loaded tasks)."
+)
+#: Help of the --objects-kind option.
+OBJECTS_KIND_HELP = (
+    "Executed and loaded tasks on objects of these kinds only, every one of the task's size: "
+    "box,cylinder,urdf (default: today's eligibility)."
+)
+
+
+def _names(text: str | None) -> tuple[str, ...] | None:
+    """A comma-separated option as a tuple of names (None when not given)."""
+    return None if text is None else tuple(t.strip() for t in text.split(",") if t.strip())
 
 
 def _sensor_name(name: str) -> str:
@@ -65,6 +80,8 @@ def sim_run(
     rerank: Annotated[
         int | None, typer.Option("--rerank", min=0, help="The plans' exact re-rank (default: the service's).")
     ] = None,
+    arms: Annotated[str | None, typer.Option("--arms", help=ARMS_HELP)] = None,
+    objects_kind: Annotated[str | None, typer.Option("--objects-kind", help=OBJECTS_KIND_HELP)] = None,
     evaluate: Annotated[bool, typer.Option("--evaluate/--no-evaluate", help="FGE worker and report.")] = True,
     scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler for the FGE run.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summaries as JSON.")] = False,
@@ -85,6 +102,8 @@ def sim_run(
             sensor=_sensor_name(sensor),
             execute_random=execute_random,
             rerank=rerank,
+            arms=_names(arms),
+            object_kinds=_names(objects_kind),
         )
         run = run_study(
             config,

@@ -19,6 +19,7 @@ from models.names import DEFAULT_MODEL
 from screwgrasp.numbers.exact_tables import rerank_table
 from screwgrasp.numbers.measurement import markdown_table as _table
 from screwgrasp.numbers.measurement import percent, runs_of, span
+from screwgrasp.numbers.rescore_tables import rescore_table
 from screwgrasp.numbers.task_tables import (
     loaded_tasks_table,
     sequence_cost,
@@ -326,6 +327,7 @@ DOC_REGIONS: dict[str, dict[str, Renderer]] = {
         "study-400-table": study_table,
         "sequence-tasks-table": sequence_tasks_table,
         "loaded-tasks-table": loaded_tasks_table,
+        "rescore-tasks-table": rescore_table,
     },
     "docs/planner.md": {
         "plan-2k": _plan_size("plan-sizes", 0),

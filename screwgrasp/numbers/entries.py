@@ -23,6 +23,7 @@ from screwgrasp.numbers.measurement import (
     read_study,
     span,
 )
+from screwgrasp.numbers.rescore_tables import RESCORE_MEASUREMENTS
 from screwgrasp.numbers.task_tables import PAPER_ROBOT, SEQUENCE_MEASUREMENTS
 
 #: The metric's worked example of the README (contacts, inward normals and task direction in {O}).
@@ -344,6 +345,7 @@ REGISTRY: tuple[Measurement, ...] = (
     ),
     *MEASUREMENTS,
     *SEQUENCE_MEASUREMENTS,
+    *RESCORE_MEASUREMENTS,
     Measurement("client-check", "client install", ("make client-check",), 30, _client, read=read_client_check),
     Measurement(
         "demo",
