@@ -72,7 +72,7 @@ def main() -> None:
         plans.append((time.perf_counter() - start) * 1e3)
     out = {"points": 20000, "score": rows, "plan_ms": float(np.median(plans[1:]))}
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps(out))  # one line: what `make numbers` reads
         return
     for r in rows:
         t = r["ms"]
