@@ -19,7 +19,7 @@ from models.names import DEFAULT_MODEL
 from screwgrasp.numbers.exact_tables import rerank_table
 from screwgrasp.numbers.measurement import markdown_table as _table
 from screwgrasp.numbers.measurement import percent, runs_of, span
-from screwgrasp.numbers.rescore_tables import rescore_table
+from screwgrasp.numbers.rescore_tables import rescore_table, score_cost
 from screwgrasp.numbers.task_tables import (
     loaded_tasks_table,
     sequence_cost,
@@ -335,6 +335,7 @@ DOC_REGIONS: dict[str, dict[str, Renderer]] = {
         "plan-200k": _plan_size("plan-sizes", 1),
         "rerank-table": rerank_table,
         "sequence-cost-table": sequence_cost,
+        "score-cost": score_cost,
     },
     "docs/geometry.md": {"cloud-extents": _cloud_extents, "cloud-real": _cloud_real},
     "docs/fge.md": {

@@ -82,6 +82,14 @@ def _cost_line(runs: Sequence[CommandRun]) -> str:
     return f"{', '.join(parts)} ({closing}); a plan of the same cloud {r['plan_ms']:.1f} ms"
 
 
+def score_cost(doc: Mapping[str, Any]) -> str:
+    """docs/planner.md's paragraph: the score of 10, 100 and 500 candidates and a plan of the same cloud."""
+    runs = runs_of(doc, "score-cost")
+    entry = doc["measurements"]["score-cost"]
+    when = f"commit `{str(entry.get('commit'))[:10]}`, {str(entry.get('date'))[:10]}"
+    return f"{_cost_line(runs)} (`{runs[0].command}`, medians of 7, {when}; docs/numbers.json)."
+
+
 #: The registry's entries of this module.
 RESCORE_MEASUREMENTS = (
     Measurement(

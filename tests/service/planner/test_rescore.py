@@ -189,3 +189,17 @@ def test_a_given_opening_narrower_than_the_object_is_too_wide():
     by = {c.index: c for c in result.candidates}
     assert by[0].graspable
     assert by[1].reason == "too_wide"  # the fingers come down 5 cm apart on a 6 cm box: on it, both
+
+
+def test_the_named_hand_closes_the_fingers_a_2f85_takes_what_the_panda_cannot():
+    """A 7.4 cm box side, 1 mm noise: the Panda's 8 cm cannot clear it; Robotiq's 2F-85 (8.5 cm) takes it."""
+    from service.planner.gripper_catalogue import GRIPPERS
+
+    wide = sensor_scene(extents=(0.16, 0.074, 0.21), angle=0.0, origin=(0.5, 0.0, 0.0), noise=0.001, seed=5)
+    grasp = top_down(0.0)[None]
+    panda = score_grasps(wide.points, wide.truth.screw, grasp, PlanOptions()).candidates[0]
+    robotiq = score_grasps(wide.points, wide.truth.screw, grasp, PlanOptions(gripper=GRIPPERS["robotiq_2f_85"]))
+    (c,) = robotiq.candidates
+    assert panda.reason in ("too_wide", "collides")  # its fingers come down on the noisy faces
+    assert c.graspable, c.detail
+    assert c.width == pytest.approx(0.074, abs=2e-3) and 0.074 < c.opening <= 0.085
