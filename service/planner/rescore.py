@@ -2,7 +2,8 @@
 
 A grasp from any generator, as ``T_request,tcp`` in our TCP convention
 (:mod:`service.planner.grasp_conventions` converts the others), is scored on the object's
-conditioned cloud (:func:`~service.planner.object_cloud.object_cloud`) with no box model of the
+conditioned cloud (:func:`~service.planner.object_cloud.object_cloud`; steps 1-3 and their constants
+are :mod:`service.planner.finger_closing`'s) with no box model of the
 object, so it works on mugs, bottles and tools as on boxes. In the TCP frame (``y`` the closing
 axis, ``z`` the approach):
 
@@ -57,6 +58,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from screwmetric.compiled import columns
+from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.obb import OrientedBox, object_frame
 from screwmetric.geometry.screw import Screw, transform_screw
 from screwmetric.geometry.se3 import invert, transform_points
@@ -144,7 +146,7 @@ class ScoreResult:
     candidates: tuple[ScoredGrasp, ...]
     box: OrientedBox
     object_frame: Array
-    cloud: Any
+    cloud: CloudReport
     gripper: Gripper
     timing_ms: dict[str, float]
 
@@ -216,9 +218,8 @@ def score_grasps(
     for k in range(count):
         c = close_fingers(cloud, sparse, scene, T_request_tcp[k], g, opts, float(starts[k]), noise)
         if c.reason is None and below_support(T_request_tcp[k], g, c.opening, obj, opts.support_clearance):
-            c = ClosedFingers(
-                "below_support", "the hand reaches below the object's bottom", c.opening, c.contacts, c.normals
-            )
+            detail = "the hand reaches below the object's bottom"
+            c = ClosedFingers("below_support", detail, c.opening, c.contacts, c.normals, c.anchors)
         if not np.isnan(c.contacts).any():
             c = with_normals(c, T_request_tcp[k], tree, obj.points, band)
         closed.append(c)
@@ -227,7 +228,8 @@ def score_grasps(
     frame = object_frame(obj.box, obj.up, 0)
     T_request_object = frame.transform()
     to_object = invert(T_request_object)
-    start_params = opts.params.with_updates(gravity=tuple(float(v) for v in to_object[:3, :3] @ (-9.81 * obj.up)))
+    g_norm = float(np.linalg.norm(opts.params.gravity))  # gravity along -up in the request frame, into {O}
+    start_params = opts.params.with_updates(gravity=tuple(float(v) for v in to_object[:3, :3] @ (-g_norm * obj.up)))
     if opts.load is not None:
         start_params = opts.load.in_object(to_object, obj.box.center, start_params)
     segments = _segments_in_object(task, to_object, start_params, opts)
