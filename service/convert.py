@@ -10,6 +10,7 @@ import numpy as np
 
 from screwmetric.errors import InvalidInputError, InvalidScrewError
 from screwmetric.geometry.conditioning import CloudReport
+from screwmetric.geometry.obb import OrientedBox
 from screwmetric.geometry.pivot import EnvContact
 from screwmetric.geometry.screw import Screw, screw_from_axis_point, screw_from_plucker
 from screwmetric.geometry.se3 import pose_from_matrix, quaternions_from_rotations
@@ -183,6 +184,11 @@ def pose_frame_body(matrix: np.ndarray) -> dict[str, list[float] | list[list[flo
     }
 
 
+def bounding_box_body(box: OrientedBox, method: str) -> dict[str, Any]:
+    """A box as a :class:`~service.schemas.BoundingBoxOut`'s plain data (request frame)."""
+    return {"method": method, "center": wire(box.center), "rotation": wire(box.rotation), "extents": wire(box.extents)}
+
+
 def _metric_body(result: MetricResult) -> dict[str, Any]:
     return result.to_dict()
 
@@ -288,12 +294,7 @@ def plan_result_to_body(
         "frame_id": frame_id,
         "conventions": CONVENTIONS,
         "object_frame": pose_frame_body(result.object_frame),
-        "bounding_box": {
-            "method": bbox_method,
-            "center": wire(box.center),
-            "rotation": wire(box.rotation),
-            "extents": wire(box.extents),
-        },
+        "bounding_box": bounding_box_body(box, bbox_method),
         "contact_faces": [
             {
                 "index": f.index,

@@ -10,7 +10,15 @@ from numpy.typing import NDArray
 from screwmetric.errors import InvalidInputError, InvalidPointsError
 from screwmetric.geometry.se3 import matrix_from_pose
 from service.cloud_convert import cloud_to_domain
-from service.convert import CONVENTIONS, cloud_report_to_body, pose_frame_body, task_options, task_to_domain, wire
+from service.convert import (
+    CONVENTIONS,
+    bounding_box_body,
+    cloud_report_to_body,
+    pose_frame_body,
+    task_options,
+    task_to_domain,
+    wire,
+)
 from service.planner.grasp_conventions import ANYGRASP_DEFAULT_DEPTH, tcp_from_convention
 from service.planner.rescore import ScoredGrasp, ScoreResult
 from service.planner.task import Task
@@ -95,19 +103,13 @@ def _candidate_body(c: ScoredGrasp) -> dict[str, Any]:
 
 def score_result_to_body(result: ScoreResult, frame_id: str, convention: str, bbox_method: str) -> dict[str, Any]:
     """The answer of ``POST /v1/score`` (a :class:`~service.score_schemas.ScoreResponse`) as plain data."""
-    box = result.box
     return {
         "frame_id": frame_id,
         "conventions": CONVENTIONS,
         "convention": convention,
         "candidates": [_candidate_body(c) for c in result.candidates],
         "object_frame": pose_frame_body(result.object_frame),
-        "bounding_box": {
-            "method": bbox_method,
-            "center": wire(box.center),
-            "rotation": wire(box.rotation),
-            "extents": wire(box.extents),
-        },
+        "bounding_box": bounding_box_body(result.box, bbox_method),
         "cloud": cloud_report_to_body(result.cloud),
         "gripper": result.gripper.to_dict(),
         "timing_ms": {stage: round(ms, 3) for stage, ms in result.timing_ms.items()},

@@ -10,7 +10,6 @@ cell scores of step 5.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -29,7 +28,7 @@ from screwmetric.socp.problem import MetricParams
 from service.planner.clearance import SurfaceEnvelope
 from service.planner.collision import OccupancyGrid
 from service.planner.contacts import FaceCloud
-from service.planner.object_cloud import check_deadline, object_cloud
+from service.planner.object_cloud import StageClock, object_cloud
 from service.planner.scoring import PairScorer, SocpScorer, envelope_violations
 from service.planner.types import ContactFaces, PlanOptions
 
@@ -248,16 +247,8 @@ def prepare(
     points: NDArray[np.floating[Any]], screw: Screw, opts: PlanOptions, *, deadline: float | None = None
 ) -> PlanSetup:
     """Steps 1-3 and the projection of step 5 (see the module docstring); stops past ``deadline``."""
-    clock = [time.perf_counter()]
-    timing: dict[str, float] = {}
-
-    def lap(stage: str) -> None:
-        now = time.perf_counter()
-        timing[stage] = (now - clock[0]) * 1e3
-        clock[0] = now
-        check_deadline(deadline, stage)
-
-    obj = object_cloud(points, opts, lap)
+    clock = StageClock(deadline)
+    obj = object_cloud(points, opts, clock.lap)
     box, kept, up = obj.box, obj.points, obj.up
     face_plans: list[FacePlan] = []
     for k, frame in enumerate(_candidate_faces(box, up, opts)):
@@ -281,8 +272,8 @@ def prepare(
                 params=None if opts.load is None else opts.load.in_object(to_object, frame.center, opts.params),
             )
         )
-    lap("faces")
-    return PlanSetup(kept, obj.indices, obj.received, box, tuple(face_plans), obj.cloud, timing)
+    clock.lap("faces")
+    return PlanSetup(kept, obj.indices, obj.received, box, tuple(face_plans), obj.cloud, clock.timing)
 
 
 def scorer_for(setup: PlanSetup, scorer: PairScorer, params: MetricParams) -> tuple[PairScorer, str | None]:

@@ -67,6 +67,35 @@ def check_deadline(deadline: float | None, stage: str) -> None:
         )
 
 
+class StageClock:
+    """A request's stage timings: ``lap(stage)`` adds the time since the last lap to ``stage`` (ms).
+
+    Each lap also stops the request past its ``deadline`` (:func:`check_deadline`); ``total()``
+    is the timings with the time since the clock started as ``total``.
+    """
+
+    def __init__(self, deadline: float | None) -> None:
+        self.deadline = deadline
+        self.start = self.tick = time.perf_counter()
+        self.timing: dict[str, float] = {}
+
+    def add(self, stages: dict[str, float]) -> None:
+        """Timings measured elsewhere (a setup's stages); the next lap counts from now."""
+        self.timing.update(stages)
+        self.tick = time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        """Add the time since the last lap to ``stage``, then stop past the deadline."""
+        now = time.perf_counter()
+        self.timing[stage] = self.timing.get(stage, 0.0) + (now - self.tick) * 1e3
+        self.tick = now
+        check_deadline(self.deadline, stage)
+
+    def total(self) -> dict[str, float]:
+        """The timings and their ``total``, ms."""
+        return {**self.timing, "total": (time.perf_counter() - self.start) * 1e3}
+
+
 def _stand_on(box: OrientedBox, plane: SupportPlane | None, up: Array) -> OrientedBox:
     """The box with its bottom moved down onto the support plane it stands on.
 

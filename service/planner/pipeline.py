@@ -39,7 +39,7 @@ from screwmetric.geometry.se3 import transform_points
 from screwmetric.socp.fast import solve_batch
 from service.planner.exact import scored_plans
 from service.planner.faces import FacePlan, PlanSetup, prepare
-from service.planner.object_cloud import check_deadline
+from service.planner.object_cloud import StageClock
 from service.planner.poses import rank_poses
 from service.planner.scoring import NetworkScorer, PairScorer, SocpScorer
 from service.planner.sequence import (
@@ -113,7 +113,7 @@ def plan(
         RequestTimeoutError: ``deadline`` passed.
     """
     opts = options or PlanOptions()
-    clock = _Clock(deadline)
+    clock = StageClock(deadline)
     if scorer is None:
         scorer = network_scorer() if opts.scorer == "network" else SocpScorer(opts.params)
     setup = prepare(points, screw, opts, deadline=deadline)
@@ -155,7 +155,7 @@ def plan_sequence(
         raise InvalidInputError(
             "with screws, give each segment its own env_contacts, not the plan's", field="env_contacts"
         )
-    clock = _Clock(deadline)
+    clock = StageClock(deadline)
     if scorer is None:
         scorer = network_scorer() if opts.scorer == "network" else SocpScorer(opts.params)
     setup = prepare(points, segments[0].screw, replace(opts, env_contacts=segments[0].env_contacts), deadline=deadline)
@@ -224,28 +224,6 @@ def plan_task(
     return plan_sequence(points, task, options, scorer=scorer, deadline=deadline)
 
 
-class _Clock:
-    """A plan's stage timings: ``lap(stage)`` adds the time since the last lap to ``stage`` (ms)."""
-
-    def __init__(self, deadline: float | None) -> None:
-        self.deadline = deadline
-        self.start = self.tick = time.perf_counter()
-        self.timing: dict[str, float] = {}
-
-    def add(self, stages: dict[str, float]) -> None:
-        self.timing.update(stages)
-        self.tick = time.perf_counter()
-
-    def lap(self, stage: str) -> None:
-        now = time.perf_counter()
-        self.timing[stage] = self.timing.get(stage, 0.0) + (now - self.tick) * 1e3
-        self.tick = now
-        check_deadline(self.deadline, stage)
-
-    def total(self) -> dict[str, float]:
-        return {**self.timing, "total": (time.perf_counter() - self.start) * 1e3}
-
-
 def _result(
     setup: PlanSetup,
     face_plans: list[FacePlan],
@@ -253,7 +231,7 @@ def _result(
     scorer: PairScorer,
     scorer_reason: str | None,
     opts: PlanOptions,
-    clock: _Clock,
+    clock: StageClock,
     ranked: list[GraspPose] | None = None,
 ) -> PlanResult:
     """Steps 3-5 on scored face pairs: the region at ``cut``, the ranked poses, the certificates.

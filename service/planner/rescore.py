@@ -49,7 +49,6 @@ axis, ``z`` the approach):
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -74,7 +73,7 @@ from service.planner.finger_closing import (
     with_normals,
 )
 from service.planner.gripper import Gripper
-from service.planner.object_cloud import check_deadline, object_cloud
+from service.planner.object_cloud import StageClock, object_cloud
 from service.planner.sequence import check_segments, segment_in_object, segment_motions
 from service.planner.task import Task
 from service.planner.types import PlanOptions
@@ -192,17 +191,8 @@ def score_grasps(
         InvalidInputError: a bad task, load or environment contact.
         RequestTimeoutError: past ``deadline``.
     """
-    timing: dict[str, float] = {}
-    clock = [time.perf_counter()]
-    begin = clock[0]
-
-    def lap(stage: str) -> None:
-        now = time.perf_counter()
-        timing[stage] = (now - clock[0]) * 1e3
-        clock[0] = now
-        check_deadline(deadline, stage)
-
-    obj = object_cloud(points, opts, lap)
+    clock = StageClock(deadline)
+    obj = object_cloud(points, opts, clock.lap)
     g = opts.gripper
     count = T_request_tcp.shape[0]
     starts = (
@@ -223,7 +213,7 @@ def score_grasps(
         if not np.isnan(c.contacts).any():
             c = with_normals(c, T_request_tcp[k], tree, obj.points, band)
         closed.append(c)
-    lap("contacts")
+    clock.lap("contacts")
 
     frame = object_frame(obj.box, obj.up, 0)
     T_request_object = frame.transform()
@@ -246,10 +236,9 @@ def score_grasps(
             etas[s, idx] = np.where(feasible, solved.eta, np.nan)
             for j, i in enumerate(idx):
                 statuses[s][i] = str(solved.status[j])
-    lap("socp")
+    clock.lap("socp")
     candidates = _ranked(closed, etas, statuses, T_request_tcp, opts)
-    timing["total"] = (time.perf_counter() - begin) * 1e3
-    return ScoreResult(candidates, obj.box, T_request_object, obj.cloud, g, timing)
+    return ScoreResult(candidates, obj.box, T_request_object, obj.cloud, g, clock.total())
 
 
 def _ranked(
