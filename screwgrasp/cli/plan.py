@@ -89,6 +89,17 @@ def _screws(path: Path) -> list[Any]:
     return value
 
 
+def _task_flags(gripper: str | None, load: str | None, contact: str | None, screws: Path | None) -> dict[str, Any]:
+    """The request fields of ``--gripper``, ``--load``, ``--contact`` (JSON) and ``--screws`` (a file), those given."""
+    flags: dict[str, Any] = {}
+    for key, text in (("gripper", gripper), ("load", load), ("contact", contact)):
+        if text is not None:
+            flags[key] = _json_object(text, f"--{key}", key)
+    if screws is not None:
+        flags["screws"] = _screws(screws)
+    return flags
+
+
 def _params(
     axis: Vec3Opt | None,
     point: Vec3Opt | None,
@@ -229,10 +240,7 @@ def plan(
             **({} if rerank is None else {"rerank": rerank}),
             "include": list(INCLUDE_PARTS) if include and "all" in include else list(include or []),
             "format": answer_format,
-            **({} if gripper is None else {"gripper": _json_object(gripper, "--gripper", "gripper")}),
-            **({} if load is None else {"load": _json_object(load, "--load", "load")}),
-            **({} if contact is None else {"contact": _json_object(contact, "--contact", "contact")}),
-            **({} if screws is None else {"screws": _screws(screws)}),
+            **_task_flags(gripper, load, contact, screws),
         }
         points, message_cloud = _cloud(cloud, topic, message)
         flags |= {k: v for k, v in (("frame_id", frame_id), ("stamp_ns", stamp_ns)) if v is not None}

@@ -16,11 +16,11 @@ from screwgrasp.cli.plan import (
     ScrewAxisOpt,
     ScrewPointOpt,
     ScrewsOpt,
+    SegmentOpt,
     UpOpt,
     _cloud,
-    _json_object,
     _params,
-    _screws,
+    _task_flags,
 )
 
 GRASPS_HELP = (
@@ -63,7 +63,7 @@ def score(
     up: UpOpt = (0.0, 0.0, 1.0),
     env_contact: EnvOpt = None,
     cloud_filter: CloudFilterOpt = "robust",
-    segment: Annotated[str, typer.Option("--segment", help="none (one object) or auto (a scene crop).")] = "none",
+    segment: SegmentOpt = "none",
     object_hint: HintOpt = None,
     gripper: Annotated[
         str | None, typer.Option("--gripper", help='The hand, as JSON: \'{"name": "robotiq_2f_85"}\'.')
@@ -84,10 +84,7 @@ def score(
 
     with reported_errors(as_json):
         flags: dict[str, Any] = {
-            **({} if gripper is None else {"gripper": _json_object(gripper, "--gripper", "gripper")}),
-            **({} if load is None else {"load": _json_object(load, "--load", "load")}),
-            **({} if contact is None else {"contact": _json_object(contact, "--contact", "contact")}),
-            **({} if screws is None else {"screws": _screws(screws)}),
+            **_task_flags(gripper, load, contact, screws),
             **({} if frame_id is None else {"frame_id": frame_id}),
         }
         points, message_cloud = _cloud(cloud, topic, message)
