@@ -202,7 +202,7 @@ def _extremes(proj: Array) -> tuple[float, float]:
     n = sample.shape[0]
     k_lo = min(n - 1, int(np.ceil(EXTREME_QUANTILE * (n - 1))))
     k_hi = max(k_lo, int(np.floor((1.0 - EXTREME_QUANTILE) * (n - 1))))
-    part = np.sort(sample)  # faster than a two-kth partition at this size, and the same order statistics
+    part = np.partition(sample, [k_lo, k_hi])  # the two order statistics, no full sort
     bottom, top = float(part[k_lo]), float(part[k_hi])
     # A tail of strays can hold more than the quantile's share (a thin object's fan of flying
     # pixels): the window is then placed where the body's density ends, not where the tail does.

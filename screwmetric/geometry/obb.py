@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from screwmetric.errors import DegenerateCloudError, InvalidInputError
 from screwmetric.geometry.cloud import check_spans_volume, validate_points
-from screwmetric.geometry.rectangle import min_area_rectangle, robust_footprint_axes
+from screwmetric.geometry.rectangle import YAW_SAMPLE, min_area_rectangle, robust_footprint_axes
 from screwmetric.geometry.se3 import make_transform
 from screwmetric.geometry.vectors import cross
 
@@ -278,7 +278,8 @@ def _robust_gravity_axes(points: NDArray[np.float64], up: ArrayLike) -> NDArray[
     """Gravity-aligned axes whose footprint yaw strays cannot turn (columns x, y = up x x, up)."""
     z = _unit_up(up)
     u, v = orthonormal_complement(z)
-    sides = robust_footprint_axes(np.stack([points @ u, points @ v]).T)  # (N, 2), by column
+    sample = points[:: max(1, points.shape[0] // YAW_SAMPLE)]  # the points the yaw search takes, projected alone
+    sides = robust_footprint_axes(np.stack([sample @ u, sample @ v]).T)  # (n, 2), by column
     ax0 = sides[0, 0] * u + sides[0, 1] * v
     return np.stack([ax0, cross(z, ax0), z], axis=1)
 

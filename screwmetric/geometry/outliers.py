@@ -58,13 +58,17 @@ def _count_kernel(
             grid[flat[k]] += 1
     counts = np.empty(n, np.int64)
     plane, row = s1 * s2, s2
+    summed = np.full(s0 * s1 * s2, -1, np.int64)  # an inner voxel's 27-voxel sum, once it is known
     for k in range(n):
         f = flat[k]
         if not outside[k]:  # an inner voxel: its 26 neighbours are all in the grid
-            total = 0
-            for a in (f - plane, f, f + plane):
-                for b in (a - row, a, a + row):
-                    total += grid[b - 1] + grid[b] + grid[b + 1]
+            total = summed[f]
+            if total < 0:
+                total = 0
+                for a in (f - plane, f, f + plane):
+                    for b in (a - row, a, a + row):
+                        total += grid[b - 1] + grid[b] + grid[b + 1]
+                summed[f] = total
             counts[k] = total
             continue
         i, j, m = ijk[k, 0], ijk[k, 1], ijk[k, 2]
@@ -85,7 +89,8 @@ def _neighbourhood_counts(
     The grid spans ``[lower, lower + span]`` in voxels of edge ``voxel``, with one layer of
     padding voxels; a point outside the grid is clipped into the padding, the padding holds no
     point's count, and those points are flagged. A compiled loop (:mod:`screwmetric.compiled`):
-    one pass bins the points, one sums each point's 27 voxels.
+    one pass bins the points, one sums the 27 voxels of each occupied voxel once (its points
+    share the sum).
 
     Returns:
         ``(counts, outside, voxel_index, shape)``: per point its neighbourhood count, whether it
@@ -135,12 +140,16 @@ class Density(NamedTuple):
 
 
 def _median(values: NDArray[np.int64]) -> float:
-    """``np.median`` of a short integer array by one sort (faster than its partition here); 0 when empty."""
+    """``np.median`` of non-negative integers by counting (ten times faster than a sort here); 0 when empty.
+
+    The ``r``-th smallest value (from 0) is the first whose cumulative count exceeds ``r``.
+    """
     if values.size == 0:
         return 0.0
-    ordered = np.sort(values)
-    n = ordered.shape[0]
-    return 0.5 * float(ordered[(n - 1) // 2] + ordered[n // 2])
+    cumulative = np.cumsum(np.bincount(values))
+    n = values.shape[0]
+    lower, upper = np.searchsorted(cumulative, [(n - 1) // 2, n // 2], side="right")
+    return 0.5 * float(lower + upper)
 
 
 def neighbourhood_density(points: Array) -> Density:
@@ -153,10 +162,12 @@ def neighbourhood_density(points: Array) -> Density:
         points: Shape (N, 3), metres, finite.
     """
     stride = max(1, points.shape[0] // _RANGE_SAMPLE)
-    ordered = np.sort(points[::stride], axis=0)
-    n = ordered.shape[0]
-    lower = ordered[int(0.005 * (n - 1))] - RANGE_MARGIN
-    upper = ordered[int(np.ceil(0.995 * (n - 1)))] + RANGE_MARGIN
+    sample = np.ascontiguousarray(points[::stride].T)  # (3, n): one contiguous row per axis
+    n = sample.shape[1]
+    k_lo, k_hi = int(0.005 * (n - 1)), int(np.ceil(0.995 * (n - 1)))
+    ordered = np.partition(sample, [k_lo, k_hi], axis=1)  # the two order statistics, no full sort
+    lower = ordered[:, k_lo] - RANGE_MARGIN
+    upper = ordered[:, k_hi] + RANGE_MARGIN
     span = upper - lower
     none = np.zeros(points.shape[0], dtype=np.int64)
     result = Density(none, np.zeros(points.shape[0], dtype=bool), 0.0, 0.0, none, (1, 1, 1))
@@ -279,13 +290,25 @@ FOOTPRINT_CELL = 0.005
 
 @compiled
 def _off_footprint(
-    height: Array, kept: NDArray[np.bool_], column: NDArray[np.int64], n0: int, n1: int, level: float
+    height: Array, kept: NDArray[np.bool_], column: NDArray[np.int64], n0: int, n1: int, margin: float
 ) -> NDArray[np.bool_]:  # pragma: no cover - compiled
     """The kept points below ``level`` off the footprint of the kept points at or above it.
 
-    A point's footprint cell is ``column`` (flat in ``n0 x n1``); the footprint is grown by one
-    cell (a 3 x 3 dilation) before the low points are judged.
+    ``level`` is the third lowest kept height plus ``margin`` (found in the first pass, three
+    running minima). A point's footprint cell is ``column`` (flat in ``n0 x n1``); the footprint
+    is grown by one cell (a 3 x 3 dilation) before the low points are judged.
     """
+    low = np.array([np.inf, np.inf, np.inf])  # the three lowest kept heights, in order
+    for k in range(height.shape[0]):
+        if kept[k] and height[k] < low[2]:
+            h = height[k]
+            if h < low[0]:
+                low[2], low[1], low[0] = low[1], low[0], h
+            elif h < low[1]:
+                low[2], low[1] = low[1], h
+            else:
+                low[2] = h
+    level = low[2] + margin
     out = np.zeros(height.shape[0], np.bool_)
     footprint = np.zeros(n0 * n1, np.bool_)
     any_low = False
@@ -338,7 +361,6 @@ def off_footprint(
     if np.count_nonzero(kept) < 10:
         return out
     height = points @ up
-    level = float(np.partition(height[kept], 2)[2]) + SUPPORT_LEVEL
     if density is not None and abs(float(up[2])) > 1.0 - 1e-9 and density.voxel_index.shape[0] == points.shape[0]:
         column = density.voxel_index // density.grid_shape[2]  # the voxel's (x, y) column, flat
         shape = density.grid_shape[:2]
@@ -350,4 +372,4 @@ def off_footprint(
         cells = np.floor((plane - plane.min(axis=0)) / FOOTPRINT_CELL).astype(np.int64) + 1
         shape = (int(cells[:, 0].max()) + 2, int(cells[:, 1].max()) + 2)
         column = cells[:, 0] * shape[1] + cells[:, 1]
-    return _off_footprint(height, kept, column, shape[0], shape[1], level)
+    return _off_footprint(height, kept, column, shape[0], shape[1], SUPPORT_LEVEL)

@@ -11,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from screwmetric.compiled import columns, compiled
 from screwmetric.errors import DegenerateCloudError
 
 Vector = NDArray[np.float64]
@@ -113,17 +114,56 @@ YAW_TRIM = 0.02
 YAW_SAMPLE = 500
 
 
+@compiled
+def _trimmed_spans(
+    x: NDArray[np.float64], y: NDArray[np.float64], cos: NDArray[np.float64], sin: NDArray[np.float64], lo: int, hi: int
+) -> NDArray[np.float64]:  # pragma: no cover - compiled
+    """Per angle and side, the ``hi``-th minus the ``lo``-th smallest projection (from 0), shape (2, A).
+
+    Side 0 projects on ``(cos, sin)``, side 1 on ``(-sin, cos)``. The ``lo + 1`` smallest and the
+    ``n - hi`` largest values are kept in two short sorted buffers as the points pass: the same
+    order statistics as a sort, without sorting ``n`` values per angle.
+    """
+    n = x.shape[0]
+    small = np.empty(lo + 1)
+    large = np.empty(n - hi)  # descending
+    out = np.empty((2, cos.shape[0]))
+    for a in range(cos.shape[0]):
+        for side in range(2):
+            filled_s = 0
+            filled_l = 0
+            for k in range(n):
+                v = x[k] * cos[a] + y[k] * sin[a] if side == 0 else y[k] * cos[a] - x[k] * sin[a]
+                if filled_s < lo + 1 or v < small[filled_s - 1]:  # into the smallest, in order
+                    i = min(filled_s, lo)
+                    while i > 0 and small[i - 1] > v:
+                        small[i] = small[i - 1]
+                        i -= 1
+                    small[i] = v
+                    filled_s = min(filled_s + 1, lo + 1)
+                if filled_l < n - hi or v > large[filled_l - 1]:  # into the largest, in order
+                    i = min(filled_l, n - hi - 1)
+                    while i > 0 and large[i - 1] < v:
+                        large[i] = large[i - 1]
+                        i -= 1
+                    large[i] = v
+                    filled_l = min(filled_l + 1, n - hi)
+            out[side, a] = large[n - hi - 1] - small[lo]
+    return out
+
+
 def _trimmed_areas(points_2d: NDArray[np.float64], angles: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Area of the trimmed footprint (the ``YAW_TRIM``..``1 - YAW_TRIM`` range on both sides) per angle."""
-    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
-    x, y = points_2d[:, 0][None, :], points_2d[:, 1][None, :]
+    """Area of the trimmed footprint (the ``YAW_TRIM``..``1 - YAW_TRIM`` range on both sides) per angle.
+
+    Each side's range runs from the ``lo``-th to the ``hi``-th smallest projection (from 0),
+    ``lo = floor(YAW_TRIM (n - 1))`` and ``hi = ceil((1 - YAW_TRIM) (n - 1))``: a compiled pass
+    (:func:`_trimmed_spans`), tested against the sorted projections.
+    """
     n = points_2d.shape[0]
     lo, hi = int(YAW_TRIM * (n - 1)), int(np.ceil((1.0 - YAW_TRIM) * (n - 1)))
-    # (2 angles, n): one contiguous row per angle and side; a full sort of such short rows is
-    # several times faster than a two-kth partition, and gives the same order statistics
-    ordered = np.sort(np.concatenate([x * c + y * s, y * c - x * s]), axis=1)
-    spans = ordered[:, hi] - ordered[:, lo]
-    return np.asarray(spans[: angles.shape[0]] * spans[angles.shape[0] :], dtype=np.float64)
+    x, y = columns(points_2d)
+    spans = _trimmed_spans(x, y, np.cos(angles), np.sin(angles), lo, hi)
+    return np.asarray(spans[0] * spans[1], dtype=np.float64)
 
 
 def robust_footprint_axes(points_2d: ArrayLike) -> NDArray[np.float64]:

@@ -6,6 +6,7 @@ from scipy.ndimage import binary_dilation, label
 
 from screwmetric.geometry.outliers import (
     COMPONENT_FRACTION,
+    _median,
     _neighbourhood_counts,
     density_outliers,
     detached_pieces,
@@ -67,3 +68,31 @@ def test_off_footprint_is_scipy_dilations_complement():
     grown = binary_dilation(footprint.reshape(density.grid_shape[:2]), structure=np.ones((3, 3), bool)).reshape(-1)
     np.testing.assert_array_equal(got, low & ~grown[column])
     assert got[3000:].sum() > 300  # most of the table's points lie off the box's footprint
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 500, 5001])
+def test_median_by_counting_is_numpys(n):
+    rng = np.random.default_rng(n)
+    values = rng.integers(0, 40, n)  # many ties, zeros among them
+    assert _median(values) == float(np.median(values))
+    assert _median(np.zeros(0, dtype=np.int64)) == 0.0
+
+
+def test_off_footprint_takes_its_level_from_the_kept_points_only():
+    rng = np.random.default_rng(4)
+    box = rng.uniform([0.0, 0.0, 0.02], [0.06, 0.04, 0.1], (3000, 3))
+    ring = np.column_stack(
+        [rng.uniform(-0.02, 0.08, 300), rng.uniform(-0.02, 0.06, 300), rng.uniform(0.02, 0.024, 300)]
+    )
+    sunk = np.column_stack([rng.uniform(0.0, 0.06, 5), rng.uniform(0.0, 0.04, 5), np.full(5, -0.05)])  # not kept
+    points = np.asfortranarray(np.vstack([box, ring, sunk]))
+    keep = np.ones(points.shape[0], dtype=bool)
+    keep[-5:] = False
+    up = np.array([0.0, 0.0, 1.0])
+    got = off_footprint(points, up, neighbourhood_density(points), keep)
+    # the level is the 3rd lowest kept height + 5 mm: the ring's, not the sunk points' (which would judge none)
+    height = points[:, 2]
+    level = np.sort(height[keep])[2] + 0.005
+    assert not got[-5:].any()
+    assert got[3000:3300].sum() > 100
+    assert not got[:3000][height[:3000] >= level].any()
