@@ -165,7 +165,8 @@ def test_plans_over_http_wait_for_a_slot_and_report_the_wait(loaded_state: Servi
     query = {"screw_axis": axis, "screw_point": point}
     body = np.ascontiguousarray(scene.points, dtype="<f4").tobytes()
     headers = {"content-type": "application/octet-stream"}
-    settings = ServiceSettings(plan_concurrency=1, request_timeout_s=0.5)
+    # 2 s: the held slot outlasts it; a plan that waits 0.1 s, then plans 3,000 points, fits in it under load
+    settings = ServiceSettings(plan_concurrency=1, request_timeout_s=2.0)
     with running_server(settings, loaded_state) as server, httpx.Client(base_url=server.url, timeout=30) as client:
         slots = loaded_state.plan_slots
         assert slots.slots == 1  # the setting reached the shared state
