@@ -238,39 +238,70 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     return CellContacts(contacts, measured)
 
 
-def _crest_lean(outward: Array, centres: Array) -> Array:
-    """How much each cell of a row must lean at least, by the convexity of the body's section.
+@compiled
+def _lean(centre: float, before: float, after: float, pitch: float) -> float:  # pragma: no cover - compiled
+    """``|dy/ds|`` at a cell from its neighbours' ``y`` (NaN: not measured), 0 when none is.
 
-    The crest is the measured cell nearest the box's mid-plane ``x = 0`` (a box is flat, a body of
-    revolution standing in it is highest there; the outermost contact is no guide: flying pixels at
-    a flank reach past the surface). Outwards from it a convex section's tangent leans at least as
-    much as its secant from the crest, and a circle's (a can's) twice as much: ``y = sqrt(r^2 - x^2)``
-    drops ``r - y ~ x^2 / 2r`` by ``x``, a secant of ``x / 2r`` where the tangent is ``x / r``. So a
-    cell leans at least twice the secant from the crest to any cell between, the largest of them
-    (a cell that rises past the crest is noise, or a stray, and counts 0).
-
-    Args:
-        outward: ``|y|`` of each side's measured contact, shape (nx - 1, R, 2) for R rows, NaN
-            where not measured.
-        centres: The cells' centres along x, shape (nx - 1,), metres.
-
-    Returns:
-        Shape (nx - 1, R, 2), dimensionless; 0 in a row and side with no measured cell.
+    The central difference, else the forward one, else the backward one (one-sided at an edge).
     """
-    crest = np.argmin(np.where(np.isfinite(outward), np.abs(centres)[:, None, None], np.inf), axis=0)  # (R, 2)
-    has = np.asarray(np.isfinite(outward).any(axis=0))  # (R, 2)
-    top = np.take_along_axis(outward, crest[None], axis=0)  # (1, R, 2)
-    span = np.abs(centres[:, None, None] - centres[crest][None])  # (nx - 1, R, 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        secant = np.where(span > 0.0, 2.0 * (top - outward) / np.where(span > 0.0, span, 1.0), 0.0)
-    secant = np.where(np.isfinite(secant) & has[None], np.maximum(secant, 0.0), 0.0)
-    column = np.arange(outward.shape[0])[:, None, None]
-    right = np.where(column >= crest[None], secant, 0.0)
-    left = np.where(column <= crest[None], secant, 0.0)
-    return np.asarray(
-        np.maximum(np.maximum.accumulate(right, axis=0), np.maximum.accumulate(left[::-1], axis=0)[::-1]),
-        dtype=np.float64,
-    )
+    slope = (after - before) / (2.0 * pitch)
+    if not np.isfinite(slope):
+        slope = (after - centre) / pitch
+        if not np.isfinite(slope):
+            slope = (centre - before) / pitch
+    return abs(slope) if np.isfinite(slope) else 0.0
+
+
+@compiled
+def _slopes(
+    y: Array,
+    near_rows: NDArray[np.int64],
+    centres: Array,
+    ci: NDArray[np.int64],
+    cj: NDArray[np.int64],
+    pitch_x: float,
+    pitch_z: float,
+) -> Array:  # pragma: no cover - compiled
+    """The slopes of :func:`contacts_and_slopes` (its docstring) for the cells ``(ci, cj)``, shape (M, 2).
+
+    ``y``: each side's measured contact on the (x, z) grid with one cell of NaN padding, shape
+    (nx + 1, nz + 1, 2) (NaN where not measured); ``near_rows``: the rows measured (sorted), the
+    cells' own rows among them; ``centres``: the cells' centres along x, shape (nx - 1,).
+
+    Along x, per row and side: the difference slope of each cell, and at least twice the
+    steepest secant of ``|y|`` from the row's crest (the measured cell nearest ``x = 0``, the
+    first on a tie) out to the cell (a secant that rises past the crest counts 0). Along z, the
+    difference slope of the cell itself; the slope is the larger.
+    """
+    n_x, n_z = y.shape[0] - 2, y.shape[1] - 2
+    propagated = np.zeros((n_x, n_z, 2))  # along x, for the rows of near_rows
+    for row in near_rows:
+        g = row + 1
+        for s in range(2):
+            crest, nearest = -1, np.inf
+            for i in range(n_x):
+                propagated[i, row, s] = _lean(y[i + 1, g, s], y[i, g, s], y[i + 2, g, s], pitch_x)
+                if np.isfinite(y[i + 1, g, s]) and abs(centres[i]) < nearest:
+                    crest, nearest = i, abs(centres[i])
+            if crest < 0:  # nothing measured on this side of the row
+                continue
+            top = abs(y[crest + 1, g, s])
+            for step in (1, -1):  # outwards from the crest, to the right, then to the left
+                steepest, i = 0.0, crest
+                while 0 <= i < n_x:
+                    span = abs(centres[i] - centres[crest])
+                    if span > 0.0:
+                        secant = 2.0 * (top - abs(y[i + 1, g, s])) / span
+                        if np.isfinite(secant):
+                            steepest = max(steepest, secant)
+                    propagated[i, row, s] = max(propagated[i, row, s], steepest)
+                    i += step
+    out = np.empty((ci.shape[0], 2))
+    for k in range(ci.shape[0]):
+        i, j = ci[k] + 1, cj[k] + 1
+        for s in range(2):
+            out[k, s] = max(propagated[ci[k], cj[k], s], _lean(y[i, j, s], y[i, j - 1, s], y[i, j + 1, s], pitch_z))
+    return out
 
 
 def contacts_and_slopes(face: FaceCloud, cells: NDArray[np.int64]) -> tuple[CellContacts, Array]:
@@ -320,23 +351,9 @@ def contacts_and_slopes(face: FaceCloud, cells: NDArray[np.int64]) -> tuple[Cell
     yq = np.where(seen, measured.contacts[:, :, 1], np.nan)
     y[query[:, 0] + 1, query[:, 1] + 1] = yq
     pitch_x, pitch_z = float(xs[1] - xs[0]), float(zs[1] - zs[0])
-
-    def lean(centre: Array, before: Array, after: Array, pitch: float) -> Array:
-        central = (after - before) / (2.0 * pitch)
-        forward = (after - centre) / pitch
-        backward = (centre - before) / pitch
-        slope = np.where(np.isfinite(central), central, np.where(np.isfinite(forward), forward, backward))
-        return np.asarray(np.nan_to_num(np.abs(slope), nan=0.0), dtype=np.float64)
-
-    grid_rows = near_rows + 1
-    inner = y[1:-1][:, grid_rows]  # (n_x, R, 2)
-    along_x = lean(inner, y[:-2][:, grid_rows], y[2:][:, grid_rows], pitch_x)  # (n_x, R, 2)
     centres = cell_centres(xs, zs, np.stack([np.arange(n_x), np.zeros(n_x, dtype=np.int64)], axis=1))[:, 0]
-    convex = _crest_lean(np.abs(inner), centres)
-    propagated = np.maximum(along_x, convex)
+    ci, cj = columns(cells)
+    slopes = _slopes(y, near_rows, centres, ci, cj, pitch_x, pitch_z)
     row_of = np.searchsorted(near_rows, cells[:, 1])
-    i, j = cells[:, 0], cells[:, 1] + 1
-    along_z = lean(y[i + 1, j], y[i + 1, j - 1], y[i + 1, j + 1], pitch_z)  # (M, 2)
-    slopes = np.maximum(propagated[cells[:, 0], row_of], along_z)
     index = cells[:, 0] * near_rows.shape[0] + row_of  # row in ``query`` (meshgrid order: x major)
     return CellContacts(measured.contacts[index], measured.measured[index]), slopes

@@ -153,3 +153,60 @@ def test_the_outer_surface_is_the_median_of_each_cells_outer_layer():
             layer = values[values >= anchor - band - 1e-12]
             assert seen[q, side]
             assert surfaces[q, side] == pytest.approx(np.median(layer), abs=1e-12)
+
+
+def numpy_slopes(y, near_rows, centres, cells, pitch_x, pitch_z):
+    """The slopes by whole-array numpy passes: the form the compiled ``_slopes`` replaced (its oracle)."""
+
+    def lean(centre, before, after, pitch):
+        central = (after - before) / (2.0 * pitch)
+        forward = (after - centre) / pitch
+        backward = (centre - before) / pitch
+        slope = np.where(np.isfinite(central), central, np.where(np.isfinite(forward), forward, backward))
+        return np.nan_to_num(np.abs(slope), nan=0.0)
+
+    grid_rows = near_rows + 1
+    inner = y[1:-1][:, grid_rows]  # (n_x, R, 2)
+    along_x = lean(inner, y[:-2][:, grid_rows], y[2:][:, grid_rows], pitch_x)
+    outward = np.abs(inner)
+    crest = np.argmin(np.where(np.isfinite(outward), np.abs(centres)[:, None, None], np.inf), axis=0)
+    has = np.isfinite(outward).any(axis=0)
+    top = np.take_along_axis(outward, crest[None], axis=0)
+    span = np.abs(centres[:, None, None] - centres[crest][None])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        secant = np.where(span > 0.0, 2.0 * (top - outward) / np.where(span > 0.0, span, 1.0), 0.0)
+    secant = np.where(np.isfinite(secant) & has[None], np.maximum(secant, 0.0), 0.0)
+    column = np.arange(outward.shape[0])[:, None, None]
+    right = np.where(column >= crest[None], secant, 0.0)
+    left = np.where(column <= crest[None], secant, 0.0)
+    convex = np.maximum(np.maximum.accumulate(right, axis=0), np.maximum.accumulate(left[::-1], axis=0)[::-1])
+    propagated = np.maximum(along_x, convex)
+    row_of = np.searchsorted(near_rows, cells[:, 1])
+    i, j = cells[:, 0], cells[:, 1] + 1
+    along_z = lean(y[i + 1, j], y[i + 1, j - 1], y[i + 1, j + 1], pitch_z)
+    return np.maximum(propagated[cells[:, 0], row_of], along_z)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_slopes_are_the_numpy_forms_bit_for_bit(seed):
+    # Random measured surfaces with unmeasured cells (NaN): whole rows, single cells, a crest
+    # tie at +-x, and rows where nothing was seen on one side
+    from service.planner.contacts import _slopes
+
+    rng = np.random.default_rng(seed)
+    n_x, n_z = int(rng.integers(3, 12)), int(rng.integers(3, 20))
+    y = np.full((n_x + 2, n_z + 2, 2), np.nan)
+    inner = rng.normal(0.0, 0.01, (n_x, n_z, 2)) + np.array([-0.03, 0.03])
+    inner[rng.random((n_x, n_z, 2)) < 0.3] = np.nan
+    inner[:, int(rng.integers(n_z)), int(rng.integers(2))] = np.nan  # a row side with nothing measured
+    y[1:-1, 1:-1] = inner
+    pitch_x, pitch_z = float(rng.uniform(0.005, 0.02)), float(rng.uniform(0.005, 0.02))
+    centres = (np.arange(n_x) - 0.5 * (n_x - 1)) * pitch_x  # symmetric: +-x ties for the crest when n_x is even
+    cells = np.argwhere(rng.random((n_x, n_z)) < 0.5)
+    rows = np.unique(cells[:, 1])
+    near_rows = np.unique(np.concatenate([rows - 1, rows, rows + 1]))
+    near_rows = near_rows[(near_rows >= 0) & (near_rows < n_z)]
+    expected = numpy_slopes(y, near_rows, centres, cells, pitch_x, pitch_z)
+    got = _slopes(y, near_rows, centres, cells[:, 0].copy(), cells[:, 1].copy(), pitch_x, pitch_z)
+    np.testing.assert_array_equal(got, expected)
+    assert (expected > 0).any()
