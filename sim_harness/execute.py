@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from screwmetric.geometry.se3 import invert
 from sim_harness.errors import UnreachablePoseError
-from sim_harness.motion import rotation_angle, screw_motion_poses
+from sim_harness.motion import line_poses, rotation_angle, screw_motion_poses
 from sim_harness.panda import MAX_OPENING, OPENING_CLEARANCE
 from sim_harness.robot import PandaRobot
 from sim_harness.scene import Scene
@@ -84,41 +84,63 @@ def _task_poses(start: Matrix, task: Task) -> list[Matrix]:
     return screw_motion_poses(start, task.axis, task.lifted_point(), task.angle, steps=steps)
 
 
+def _follow(
+    robot: PandaRobot, poses: Sequence[Matrix], q: NDArray[np.float64], max_joint_step: float, first_may_jump: bool
+) -> NDArray[np.float64] | None:
+    """The IK chain through ``poses`` from ``q``, each seeded with the previous answer, as ``follow_poses`` solves it.
+
+    Returns the last configuration, or None where a pose has no solution on the branch or the
+    joints jump by more than ``max_joint_step`` (the first pose may when ``first_may_jump``).
+    """
+    for i, pose in enumerate(poses):
+        sol = robot.ik_solution(pose, seed=q, restarts=0, try_home=False)
+        if not sol.success or ((i > 0 or not first_may_jump) and float(np.abs(sol.q - q).max()) > max_joint_step):
+            return None
+        q = sol.q
+    return q
+
+
 def feasible(
     robot: PandaRobot, grasp: ArrayLike, pregrasp: ArrayLike, task: Task, max_joint_step: float = 0.5
 ) -> NDArray[np.float64] | None:
-    """Whether IK reaches the hover, pre-grasp and grasp poses and then follows the whole task motion.
+    """Whether IK follows every waypoint :func:`execute_task` drives through, from the hover pose to the turn's end.
 
-    The check a controller makes before it moves: the same chain of poses :func:`execute_task`
-    drives through, each IK seeded with the previous answer (so the arm stays on one branch), and
-    the joint-space path to the hover pose and the pre-grasp configuration checked statically
-    against the table and the object. The robot's state is unchanged.
+    The check a controller makes before it moves: the hover pose, the straight descent to the
+    pre-grasp and the straight approach to the grasp (each waypoint of ``move_linear``'s lines,
+    :func:`~sim_harness.motion.line_poses`), the lift and the whole task motion, each IK seeded
+    with the previous answer (so the arm stays on one branch), and the joint-space path to the
+    hover pose and the pre-grasp configuration checked statically against the table and the
+    object. The robot's state is unchanged.
 
     Returns:
         The hover configuration the check found (pass it to :func:`execute_task`, so that the
         motion starts on the branch that was checked), shape (7,); None when not feasible.
     """
-    hover = robot.ik_solution(hover_pose(pregrasp, task))
+    hover_T = hover_pose(pregrasp, task)
+    hover = robot.ik_solution(hover_T)
     if not hover.success:
         return None
-    pre = robot.ik_solution(pregrasp, seed=hover.q)
-    if not pre.success:
+    pre_T = np.asarray(pregrasp, dtype=np.float64)
+    pre_q = (
+        hover.q
+        if np.allclose(hover_T, pre_T)
+        else _follow(robot, line_poses(hover_T, pre_T), hover.q, max_joint_step, True)
+    )
+    if pre_q is None:
         return None
     now = robot.joint_positions()
-    path = [now + (hover.q - now) * s for s in np.linspace(0.2, 1.0, 5)] + [pre.q]
+    path = [now + (hover.q - now) * s for s in np.linspace(0.2, 1.0, 5)] + [pre_q]
     if _path_collides(robot, path):
         return None
-    at = robot.ik_solution(grasp, seed=pre.q)
-    if not at.success:
+    grasp_T = np.asarray(grasp, dtype=np.float64)
+    q = _follow(robot, line_poses(pre_T, grasp_T), pre_q, max_joint_step, True)
+    if q is None:
         return None
-    start = np.array(grasp, dtype=np.float64)
+    start = grasp_T.copy()
     start[2, 3] += task.lift
-    q = at.q
-    for pose in [start, *_task_poses(start, task)[1:]]:
-        sol = robot.ik_solution(pose, seed=q, restarts=0, try_home=False)
-        if not sol.success or float(np.abs(sol.q - q).max()) > max_joint_step:
-            return None
-        q = sol.q
+    lift = line_poses(grasp_T, start)[:-1] if task.lift > 0 else []  # the lift's line, but for its end
+    if _follow(robot, [*lift, start, *_task_poses(start, task)[1:]], q, max_joint_step, False) is None:
+        return None
     return np.asarray(hover.q, dtype=np.float64)
 
 

@@ -8,6 +8,8 @@ not about its own origin.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation, Slerp
@@ -75,3 +77,24 @@ def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> float:
     """Angle of the relative rotation ``R_a^T R_b``, radians in [0, pi]."""
     rel = np.asarray(R_a, dtype=np.float64).T @ np.asarray(R_b, dtype=np.float64)
     return float(np.arccos(np.clip((np.trace(rel) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+#: A straight move has one IK waypoint per this much travel ...
+LINE_STEP_M = 0.005
+#: ... or per this much turn, radians, whichever gives more.
+LINE_STEP_RAD = math.radians(3.0)
+
+
+def line_poses(T_start: ArrayLike, T_end: ArrayLike, steps: int | None = None) -> list[Matrix]:
+    """The waypoints of a straight move from ``T_start`` to ``T_end``, the start left out.
+
+    ``steps`` defaults to one per :data:`LINE_STEP_M` of travel or :data:`LINE_STEP_RAD` of turn
+    (at least 2): what the robot's ``move_linear`` drives through, and what a feasibility check
+    must walk to promise the move.
+    """
+    if steps is None:
+        a, b = np.asarray(T_start, dtype=np.float64), np.asarray(T_end, dtype=np.float64)
+        distance = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
+        angle = rotation_angle(a[:3, :3], b[:3, :3])
+        steps = max(2, math.ceil(distance / LINE_STEP_M), math.ceil(angle / LINE_STEP_RAD))
+    return interpolate_poses(T_start, T_end, steps)[1:]

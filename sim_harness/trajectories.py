@@ -23,7 +23,7 @@ from screwmetric.geometry.se3 import validate_transform
 from sim_harness.collisions import Contact, PandaCollisions
 from sim_harness.errors import UnreachablePoseError
 from sim_harness.kinematics import PandaKinematics
-from sim_harness.motion import interpolate_poses, rotation_angle
+from sim_harness.motion import line_poses
 
 Vector = NDArray[np.float64]
 
@@ -133,13 +133,8 @@ class PandaTrajectories(PandaKinematics, PandaCollisions):
         Raises:
             UnreachablePoseError: a waypoint cannot be reached on the current IK branch.
         """
-        start = self.tcp_pose()
         target = validate_transform(T_target, field="T_target")
-        if steps is None:
-            distance = float(np.linalg.norm(target[:3, 3] - start[:3, 3]))
-            angle = rotation_angle(start[:3, :3], target[:3, :3])
-            steps = max(2, math.ceil(distance / 0.005), math.ceil(angle / math.radians(3.0)))
-        return self.follow_poses(interpolate_poses(start, target, steps)[1:], max_velocity=max_velocity, **check)
+        return self.follow_poses(line_poses(self.tcp_pose(), target, steps), max_velocity=max_velocity, **check)
 
     def follow_poses(
         self,
