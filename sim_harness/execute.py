@@ -86,18 +86,20 @@ def _task_poses(start: Matrix, task: Task) -> list[Matrix]:
 
 def _follow(
     robot: PandaRobot, poses: Sequence[Matrix], q: NDArray[np.float64], max_joint_step: float, first_may_jump: bool
-) -> NDArray[np.float64] | None:
+) -> list[NDArray[np.float64]] | None:
     """The IK chain through ``poses`` from ``q``, each seeded with the previous answer, as ``follow_poses`` solves it.
 
-    Returns the last configuration, or None where a pose has no solution on the branch or the
-    joints jump by more than ``max_joint_step`` (the first pose may when ``first_may_jump``).
+    Returns the configurations, one per pose, or None where a pose has no solution on the branch
+    or the joints jump by more than ``max_joint_step`` (the first pose may when ``first_may_jump``).
     """
+    path = []
     for i, pose in enumerate(poses):
         sol = robot.ik_solution(pose, seed=q, restarts=0, try_home=False)
         if not sol.success or ((i > 0 or not first_may_jump) and float(np.abs(sol.q - q).max()) > max_joint_step):
             return None
         q = sol.q
-    return q
+        path.append(q)
+    return path
 
 
 def feasible(
@@ -108,9 +110,10 @@ def feasible(
     The check a controller makes before it moves: the hover pose, the straight descent to the
     pre-grasp and the straight approach to the grasp (each waypoint of ``move_linear``'s lines,
     :func:`~sim_harness.motion.line_poses`), the lift and the whole task motion, each IK seeded
-    with the previous answer (so the arm stays on one branch), and the joint-space path to the
-    hover pose and the pre-grasp configuration checked statically against the table and the
-    object. The robot's state is unchanged.
+    with the previous answer (so the arm stays on one branch); the joint-space path to the hover
+    pose and the descent's configurations checked statically against the table and the object,
+    and the lift's and the turn's against the table (every :data:`COLLISION_STRIDE`-th and the
+    last; the fingers, which will touch the object, aside). The robot's state is unchanged.
 
     Returns:
         The hover configuration the check found (pass it to :func:`execute_task`, so that the
@@ -121,36 +124,41 @@ def feasible(
     if not hover.success:
         return None
     pre_T = np.asarray(pregrasp, dtype=np.float64)
-    pre_q = (
-        hover.q
+    descent = (
+        [hover.q]
         if np.allclose(hover_T, pre_T)
         else _follow(robot, line_poses(hover_T, pre_T), hover.q, max_joint_step, True)
     )
-    if pre_q is None:
+    if descent is None:
         return None
     now = robot.joint_positions()
-    path = [now + (hover.q - now) * s for s in np.linspace(0.2, 1.0, 5)] + [pre_q]
-    if _path_collides(robot, path):
+    path = [now + (hover.q - now) * s for s in np.linspace(0.2, 1.0, 5)] + descent[::COLLISION_STRIDE] + descent[-1:]
+    if _path_collides(robot, path, robot.default_collision_bodies()):
         return None
     grasp_T = np.asarray(grasp, dtype=np.float64)
-    q = _follow(robot, line_poses(pre_T, grasp_T), pre_q, max_joint_step, True)
-    if q is None:
+    approach = _follow(robot, line_poses(pre_T, grasp_T), descent[-1], max_joint_step, True)
+    if approach is None:
         return None
     start = grasp_T.copy()
     start[2, 3] += task.lift
     lift = line_poses(grasp_T, start)[:-1] if task.lift > 0 else []  # the lift's line, but for its end
-    if _follow(robot, [*lift, start, *_task_poses(start, task)[1:]], q, max_joint_step, False) is None:
+    turn = _follow(robot, [*lift, start, *_task_poses(start, task)[1:]], approach[-1], max_joint_step, False)
+    if turn is None or _path_collides(robot, turn[::COLLISION_STRIDE] + turn[-1:], (robot.scene.table_id,)):
         return None
     return np.asarray(hover.q, dtype=np.float64)
 
 
-def _path_collides(robot: PandaRobot, configurations: Sequence[NDArray[np.float64]]) -> bool:
-    """Whether any arm configuration touches the table or the object (teleports, then restores)."""
+#: The static collision checks take every this many configurations of a line or a turn (and its last).
+COLLISION_STRIDE = 3
+
+
+def _path_collides(robot: PandaRobot, configurations: Sequence[NDArray[np.float64]], bodies: Sequence[int]) -> bool:
+    """Whether any arm configuration touches one of ``bodies``, the fingers aside (teleports, then restores)."""
     saved = robot.joint_positions()
     try:
         for q in configurations:
             robot.set_joint_positions(q)
-            if robot.collisions(robot.default_collision_bodies(), ignore_links=robot.finger_links):
+            if robot.collisions(bodies, ignore_links=robot.finger_links):
                 return True
         return False
     finally:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from screwmetric.geometry.obb import OrientedBox
+from sim_harness.collisions import Contact
 from sim_harness.execute import feasible, hover_pose
 from sim_harness.kinematics import IKSolution
 from sim_harness.motion import line_poses
@@ -48,4 +49,26 @@ def test_a_waypoint_between_reachable_ends_that_ik_cannot_follow_makes_the_grasp
         return solve(pose, **kwargs)
 
     monkeypatch.setattr(robot, "ik_solution", fault)
+    assert feasible(robot, GRASP, PREGRASP, task) is None
+
+
+def test_a_turn_that_drives_the_arm_into_the_table_makes_the_grasp_infeasible(robot, monkeypatch):
+    # The pour's 90 degrees, the table reported touched near the turn's middle only: a hand that
+    # swings down into the table there (what the motors cannot drive through)
+    from sim_harness.execute import _task_poses
+
+    task = make_task("pour", BOX)
+    assert feasible(robot, GRASP, PREGRASP, task) is not None
+    lifted = GRASP.copy()
+    lifted[2, 3] += task.lift
+    middle = _task_poses(lifted, task)[len(_task_poses(lifted, task)) // 2]
+    touch = robot.collisions
+
+    def fault(bodies, **kwargs):
+        near = np.linalg.norm(robot.tcp_pose()[:3, 3] - middle[:3, 3]) < 0.03
+        if near and robot.scene.table_id in bodies:
+            return (Contact(robot.scene.table_id, 8, -0.001),)
+        return touch(bodies, **kwargs)
+
+    monkeypatch.setattr(robot, "collisions", fault)
     assert feasible(robot, GRASP, PREGRASP, task) is None
