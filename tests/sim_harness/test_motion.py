@@ -8,7 +8,7 @@ import pytest
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.screw import rodrigues
 from screwmetric.geometry.se3 import invert, validate_transform
-from sim_harness.motion import interpolate_poses, rotation_angle, screw_motion_poses
+from sim_harness.motion import interpolate_poses, line_poses, rotation_angle, screw_motion_poses
 from tests.sim_harness.conftest import DOWN, tcp
 
 
@@ -84,3 +84,17 @@ def test_interpolation_takes_the_shorter_way_round() -> None:
     a, b = tcp([0, 0, 0], turn([0, 0, 1], np.radians(-170))), tcp([0, 0, 0], turn([0, 0, 1], np.radians(170)))
     middle = interpolate_poses(a, b, 2)[1]
     np.testing.assert_allclose(middle[:3, :3], turn([0, 0, 1], np.pi), atol=1e-12)
+
+
+def test_a_straight_move_has_a_waypoint_per_5_mm_or_3_degrees_and_ends_at_its_target():
+    start, down = np.eye(4), np.eye(4)
+    down[2, 3] = -0.101  # 101 mm: ceil(101 / 5) = 21 waypoints, the start left out
+    poses = line_poses(start, down)
+    assert len(poses) == 21 and np.allclose(poses[-1], down)
+    steps = np.diff([p[2, 3] for p in [start, *poses]])
+    assert np.allclose(steps, -0.101 / 21)
+    spun = np.eye(4)
+    spun[:3, :3] = rodrigues([0.0, 0.0, 1.0], np.radians(90.0))  # 90 degrees in place: 30 waypoints
+    assert len(line_poses(start, spun)) == 30 and np.allclose(line_poses(start, spun)[-1], spun)
+    assert len(line_poses(start, start)) == 2  # at least 2
+    assert len(line_poses(start, down, steps=5)) == 5
