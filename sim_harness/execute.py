@@ -87,19 +87,11 @@ def _task_poses(start: Matrix, task: Task) -> list[Matrix]:
 def _follow(
     robot: PandaRobot, poses: Sequence[Matrix], q: NDArray[np.float64], max_joint_step: float, first_may_jump: bool
 ) -> list[NDArray[np.float64]] | None:
-    """The IK chain through ``poses`` from ``q``, each seeded with the previous answer, as ``follow_poses`` solves it.
-
-    Returns the configurations, one per pose, or None where a pose has no solution on the branch
-    or the joints jump by more than ``max_joint_step`` (the first pose may when ``first_may_jump``).
-    """
-    path = []
-    for i, pose in enumerate(poses):
-        sol = robot.ik_solution(pose, seed=q, restarts=0, try_home=False)
-        if not sol.success or ((i > 0 or not first_may_jump) and float(np.abs(sol.q - q).max()) > max_joint_step):
-            return None
-        q = sol.q
-        path.append(q)
-    return path
+    """:meth:`~sim_harness.robot.PandaRobot.ik_path` from ``q``, or None where the arm cannot follow ``poses``."""
+    try:
+        return robot.ik_path(poses, q, max_joint_step=max_joint_step, first_may_jump=first_may_jump)
+    except UnreachablePoseError:
+        return None
 
 
 def feasible(

@@ -136,6 +136,50 @@ class PandaTrajectories(PandaKinematics, PandaCollisions):
         target = validate_transform(T_target, field="T_target")
         return self.follow_poses(line_poses(self.tcp_pose(), target, steps), max_velocity=max_velocity, **check)
 
+    def ik_path(
+        self,
+        poses: Sequence[ArrayLike],
+        start: ArrayLike,
+        *,
+        max_joint_step: float = 0.5,
+        first_may_jump: bool = True,
+    ) -> list[Vector]:
+        """The IK chain through ``poses`` from the configuration ``start``, each seeded with the previous answer.
+
+        What :meth:`follow_poses` drives through, and what a feasibility check walks before moving.
+        The robot's state is unchanged.
+
+        Args:
+            poses: TCP poses ``T_base,TCP``, each shape (4, 4).
+            start: The arm's configuration before the first pose, radians, shape (7,).
+            max_joint_step: Largest joint change between consecutive configurations, radians; a
+                larger one means IK jumped to another arm configuration.
+            first_may_jump: Whether the first pose may be any distance from ``start``.
+
+        Returns:
+            One configuration per pose, each shape (7,).
+
+        Raises:
+            UnreachablePoseError: a pose has no IK solution on the branch (the message gives its index).
+        """
+        q = np.asarray(start, dtype=np.float64)
+        path: list[Vector] = []
+        for i, pose in enumerate(poses):
+            solution = self.ik_solution(pose, seed=q, restarts=0, try_home=False)
+            step = float(np.abs(solution.q - q).max())
+            if not solution.success or ((i > 0 or not first_may_jump) and step > max_joint_step):
+                target = np.asarray(pose, dtype=np.float64)
+                raise UnreachablePoseError(
+                    f"pose {i} of {len(poses)} (TCP at {np.round(target[:3, 3], 4).tolist()}) cannot be reached "
+                    f"continuously from the previous one: residual {solution.position_error * 1000:.1f} mm / "
+                    f"{math.degrees(solution.orientation_error):.1f} deg, joint step {step:.2f} rad; the path "
+                    "runs into a joint limit or singularity, so start from another grasp or turn the other way",
+                    field=f"poses[{i}]",
+                )
+            q = solution.q
+            path.append(q)
+        return path
+
     def follow_poses(
         self,
         poses: Sequence[ArrayLike],
@@ -165,20 +209,8 @@ class PandaTrajectories(PandaKinematics, PandaCollisions):
             UnreachablePoseError: a pose has no IK solution on the current branch (the message
                 gives its index).
         """
-        path = [self.joint_positions()]
-        for i, pose in enumerate(poses):
-            solution = self.ik_solution(pose, seed=path[-1], restarts=0, try_home=False)
-            step = float(np.abs(solution.q - path[-1]).max())
-            if not solution.success or (i > 0 and step > max_joint_step):
-                target = np.asarray(pose, dtype=np.float64)
-                raise UnreachablePoseError(
-                    f"pose {i} of {len(poses)} (TCP at {np.round(target[:3, 3], 4).tolist()}) cannot be reached "
-                    f"continuously from the previous one: residual {solution.position_error * 1000:.1f} mm / "
-                    f"{math.degrees(solution.orientation_error):.1f} deg, joint step {step:.2f} rad; the path "
-                    "runs into a joint limit or singularity, so start from another grasp or turn the other way",
-                    field=f"poses[{i}]",
-                )
-            path.append(solution.q)
+        start = self.joint_positions()
+        path = [start, *self.ik_path(poses, start, max_joint_step=max_joint_step)]
         return self._follow_joint_path(path, max_velocity, tolerance, settle_time, **check)
 
     def _follow_joint_path(
