@@ -49,7 +49,7 @@ import open3d as o3d
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from sim_harness.panda import MAX_OPENING, OPENING_CLEARANCE, TCP_OFFSET
+from sim_harness.panda import MAX_OPENING, OPENING_CLEARANCE, T_TCP_TWIN, TCP_OFFSET
 from sim_harness.scene import TABLE_TOP_Z
 
 Array = NDArray[np.float64]
@@ -298,8 +298,7 @@ class AntipodalSampler:
         origin = centre[keep] + np.asarray(DEPTHS)[best[keep], None] * R[:, :, 2] + shift[:, None] * R[:, :, 1]
         quality = ANTIPODAL_WEIGHT * (1.0 - angles[pair[keep]] / cone) + OVERLAP_WEIGHT * overlap
         order = _suppress(origin, R, quality, max(1, self.max_grasps // 2))
-        twin = np.diag([-1.0, -1.0, 1.0])  # 180 degrees about the approach: the other wrist
-        rot = np.stack([R[order], R[order] @ twin], axis=1).reshape(-1, 3, 3)[: self.max_grasps]
+        rot = np.stack([R[order], R[order] @ T_TCP_TWIN[:3, :3]], axis=1).reshape(-1, 3, 3)[: self.max_grasps]
         idx = np.repeat(order, 2)[: self.max_grasps]
         T = np.tile(np.eye(4), (len(idx), 1, 1))
         T[:, :3, :3], T[:, :3, 3] = rot, origin[idx]

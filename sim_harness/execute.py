@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from screwmetric.geometry.se3 import invert
 from sim_harness.errors import UnreachablePoseError
 from sim_harness.motion import line_poses, rotation_angle, screw_motion_poses
-from sim_harness.panda import MAX_OPENING, OPENING_CLEARANCE
+from sim_harness.panda import MAX_OPENING, OPENING_CLEARANCE, T_TCP_TWIN
 from sim_harness.robot import PandaRobot
 from sim_harness.scene import Scene
 from sim_harness.tasks import Task, turned_angle
@@ -63,6 +63,8 @@ class Outcome:
         dropped: The fingers no longer both touch the object at the end.
         slip_mm: Translation of the object in the hand, millimetres.
         slip_deg: Rotation of the object in the hand, degrees.
+        twin: The wrist drove the planned pose's twin (:class:`FeasibleGrasp`), set by the caller
+            that chose it.
     """
 
     success: bool
@@ -73,6 +75,7 @@ class Outcome:
     dropped: bool = False
     slip_mm: float = 0.0
     slip_deg: float = 0.0
+    twin: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form (stored in trial files' ``meta``)."""
@@ -95,17 +98,34 @@ def _follow(
 
 
 def feasible(
-    robot: PandaRobot, grasp: ArrayLike, pregrasp: ArrayLike, task: Task, max_joint_step: float = 0.5
+    robot: PandaRobot,
+    grasp: ArrayLike,
+    pregrasp: ArrayLike,
+    task: Task,
+    max_joint_step: float = 0.5,
+    *,
+    then: Sequence[Task] = (),
 ) -> NDArray[np.float64] | None:
     """Whether IK follows every waypoint :func:`execute_task` drives through, from the hover pose to the turn's end.
 
     The check a controller makes before it moves: the hover pose, the straight descent to the
     pre-grasp and the straight approach to the grasp (each waypoint of ``move_linear``'s lines,
-    :func:`~sim_harness.motion.line_poses`), the lift and the whole task motion, each IK seeded
-    with the previous answer (so the arm stays on one branch); the joint-space path to the hover
-    pose and the descent's configurations checked statically against the table and the object,
-    and the lift's and the turn's against the table (every :data:`COLLISION_STRIDE`-th and the
-    last; the fingers, which will touch the object, aside). The robot's state is unchanged.
+    :func:`~sim_harness.motion.line_poses`), the lift and the whole task motion, then each segment
+    of ``then`` that the same grasp carries on (:func:`execute_segment`: its lift and its turn, from
+    where the one before ends), each IK seeded with the previous answer (so the arm stays on one
+    branch); the joint-space path to the hover pose and the descent's configurations checked
+    statically against the table and the object, and the lifts' and the turns' against the table
+    (every :data:`COLLISION_STRIDE`-th and the last; the fingers, which will touch the object,
+    aside). The robot's state is unchanged.
+
+    Args:
+        robot: The arm, where it stands now (the joint-space move to the hover pose starts here).
+        grasp: TCP pose of the grasp, base frame, shape (4, 4).
+        pregrasp: TCP pose before the approach, shape (4, 4).
+        task: The task (its lift and screw motion) the grasp drives first.
+        max_joint_step: Largest change of any joint between neighbouring waypoints, radians.
+        then: The later segments of a sequence's run, each with its screw where the earlier ones
+            carried it (:func:`sim_harness.sequences.carried`).
 
     Returns:
         The hover configuration the check found (pass it to :func:`execute_task`, so that the
@@ -131,13 +151,29 @@ def feasible(
     approach = _follow(robot, line_poses(pre_T, grasp_T), descent[-1], max_joint_step, True)
     if approach is None:
         return None
-    start = grasp_T.copy()
-    start[2, 3] += task.lift
-    lift = line_poses(grasp_T, start)[:-1] if task.lift > 0 else []  # the lift's line, but for its end
-    turn = _follow(robot, [*lift, start, *_task_poses(start, task)[1:]], approach[-1], max_joint_step, False)
+    turn = _follow(robot, carried_poses(grasp_T, [task, *then]), approach[-1], max_joint_step, False)
     if turn is None or _path_collides(robot, turn[::COLLISION_STRIDE] + turn[-1:], (robot.scene.table_id,)):
         return None
     return np.asarray(hover.q, dtype=np.float64)
+
+
+def carried_poses(grasp: Matrix, tasks: Sequence[Task]) -> list[Matrix]:
+    """The TCP poses the hand drives with the object in it: each task's lift (a line) and turn, in turn.
+
+    Starts at ``grasp`` (4, 4); task ``k`` starts where task ``k - 1``'s turn ends, lifts by its
+    ``lift`` along the base's z and turns about its lifted screw (:func:`_task_poses`), as
+    :func:`execute_task` and then :func:`execute_segment` drive it.
+    """
+    out: list[Matrix] = []
+    at = np.asarray(grasp, dtype=np.float64)
+    for k, task in enumerate(tasks):
+        start = at.copy()
+        start[2, 3] += task.lift
+        lift = line_poses(at, start)[:-1] if task.lift > 0 else []  # the lift's line, but for its end
+        poses = [*lift, start, *_task_poses(start, task)[1:]]
+        out += poses if k == 0 else poses[1:]  # a later task's first pose is where the one before ended
+        at = poses[-1]
+    return out
 
 
 #: The static collision checks take every this many configurations of a line or a turn (and its last).
@@ -157,18 +193,51 @@ def _path_collides(robot: PandaRobot, configurations: Sequence[NDArray[np.float6
         robot.set_joint_positions(saved)
 
 
+@dataclass(frozen=True)
+class FeasibleGrasp:
+    """A candidate that passed :func:`feasible`, as the arm will drive it.
+
+    Attributes:
+        index: The candidate's index in the list given.
+        grasp: The TCP pose to drive, shape (4, 4): the candidate's, or its twin's.
+        pregrasp: The pre-grasp pose to drive, shape (4, 4).
+        hover_q: The hover configuration the check found, shape (7,).
+        twin: Whether the candidate passed only as its twin (the wrist turned half a turn,
+            :data:`~sim_harness.panda.T_TCP_TWIN`).
+    """
+
+    index: int
+    grasp: Matrix
+    pregrasp: Matrix
+    hover_q: NDArray[np.float64]
+    twin: bool
+
+
 def first_feasible(
-    robot: PandaRobot, candidates: Sequence[tuple[ArrayLike, ArrayLike]], task: Task
-) -> tuple[int, NDArray[np.float64]] | None:
+    robot: PandaRobot,
+    candidates: Sequence[tuple[ArrayLike, ArrayLike]],
+    task: Task,
+    *,
+    then: Sequence[Task] = (),
+    twins: bool = True,
+) -> FeasibleGrasp | None:
     """The first ``(grasp, pregrasp)`` pair that passes :func:`feasible`, in the given order.
 
+    With ``twins`` each candidate that fails is tried again as its twin (``@ T_TCP_TWIN``, the
+    same grasp with the wrist turned 180 degrees about the approach) before the next: a planner's
+    pose names the grasp, and which of the hand's two symmetric wrists drives it is the
+    controller's choice. Pass ``twins=False`` where the candidates hold both already.
+
     Returns:
-        ``(index, hover configuration)``, or None when no pair is feasible.
+        The first feasible candidate, as it will be driven; None when none is.
     """
     for i, (grasp, pregrasp) in enumerate(candidates):
-        hover_q = feasible(robot, grasp, pregrasp, task)
-        if hover_q is not None:
-            return i, hover_q
+        T, pre = np.asarray(grasp, dtype=np.float64), np.asarray(pregrasp, dtype=np.float64)
+        for twin in (False, True) if twins else (False,):
+            g, p = (T @ T_TCP_TWIN, pre @ T_TCP_TWIN) if twin else (T, pre)
+            hover_q = feasible(robot, g, p, task, then=then)
+            if hover_q is not None:
+                return FeasibleGrasp(i, g, p, hover_q, twin)
     return None
 
 

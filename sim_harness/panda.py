@@ -33,6 +33,11 @@ TCP_OFFSET = 0.1034
 T_HAND_TCP: NDArray[np.float64] = np.array(
     [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, TCP_OFFSET], [0.0, 0.0, 0.0, 1.0]]
 )
+#: The hand turned half a turn about the TCP's z (the approach), shape (4, 4): the Panda's two
+#: fingers are alike, so ``T_base_tcp @ T_TCP_TWIN`` is the same grasp (the same contacts, the
+#: fingers swapped) with the wrist turned 180 degrees, which joint 7's range may reach where the
+#: pose itself is not.
+T_TCP_TWIN: NDArray[np.float64] = np.diag([-1.0, -1.0, 1.0, 1.0])
 #: Largest finger opening (distance between the finger joints, 2 x 0.04 m of stroke), metres.
 MAX_OPENING = 0.08
 #: Room the open fingers leave around an object before closing, both sides together, metres.

@@ -276,14 +276,12 @@ class RescoreArms:
         scene.restore_state(state)
         robot.set_joint_positions(q_home, opening=MAX_OPENING)
         candidates = [(grasps.T_base_tcp[i], grasps.T_base_pregrasp[i]) for i in order]
-        chosen = first_feasible(robot, candidates, task)
+        chosen = first_feasible(robot, candidates, task, twins=False)  # the sampler gives both wrists already
         if chosen is None:
             return _failed(f"none of the {len(order)} antipodal grasps is reachable through the task", task), None
-        k, hover_q = chosen
-        i = order[k]
-        T, pre = grasps.T_base_tcp[i], grasps.T_base_pregrasp[i]
+        i = order[chosen.index]
         clear = float(grasps.openings[i]) - OPENING_CLEARANCE  # execute_task opens to this plus the clearance
-        return execute_task(scene, robot, T, pre, clear, task, hover_q), i
+        return execute_task(scene, robot, chosen.grasp, chosen.pregrasp, clear, task, chosen.hover_q), i
 
 
 def _finite(value: float | None) -> float | None:

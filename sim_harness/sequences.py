@@ -103,6 +103,15 @@ def moved(task: Task, motion: Matrix) -> Task:
     )
 
 
+def carried(run: list[Task]) -> list[Task]:
+    """The segments of one grasp's run as the hand drives them: each later one :func:`moved` by the turns before it."""
+    out, motion = [], np.eye(4)
+    for seg in run:
+        out.append(moved(seg, motion))
+        motion = _turn(out[-1]) @ motion
+    return out
+
+
 def planned_screws(segments: list[Task]) -> list[dict[str, Any]]:
     """The ``screws`` of a plan request: each screw as at the start, table contacts at its segment's start.
 
@@ -189,25 +198,26 @@ def run_sequence(
             assert result.sequence is not None
             grasp = result.sequence.grasps[0]
             run = rest[: grasp.last + 1]
+            tasks = carried(run)
             candidates = [(p.matrix, p.pregrasp_matrix) for p in grasp.poses]
-            chosen = first_feasible(robot, candidates, run[0])
+            chosen = first_feasible(robot, candidates, tasks[0], then=tasks[1:])
             if chosen is not None:
                 break
         if chosen is None:
             reason = f"none of the {len(candidates)} poses of the grasp for segment {done} is reachable"
             return _failed(outcomes, "plan", reason, first_plan, regrasps), first_plan
-        index, hover_q = chosen
-        pose = grasp.poses[index]
-        outcome = execute_task(scene, robot, pose.matrix, pose.pregrasp_matrix, pose.width, run[0], hover_q)
+        pose = grasp.poses[chosen.index]
+        outcome = execute_task(scene, robot, chosen.grasp, chosen.pregrasp, pose.width, tasks[0], chosen.hover_q)
+        outcome = replace(outcome, twin=chosen.twin)
         outcomes.append(outcome.to_dict())
-        motion, lifted, last = _turn(run[0]), run[0].lift, run[0]
-        for seg in run[1:]:
+        lifted, last = tasks[0].lift, tasks[0]
+        for seg in tasks[1:]:
             if not outcome.success:
                 break
-            last = moved(seg, motion)
-            outcome = execute_segment(scene, robot, last)
+            last = seg
+            outcome = execute_segment(scene, robot, seg)
             outcomes.append(outcome.to_dict())
-            motion, lifted = _turn(last) @ motion, lifted + seg.lift
+            lifted += seg.lift
         if not outcome.success:
             return _failed(outcomes, outcome.stage, outcome.reason, first_plan, regrasps), first_plan
         done += len(run)

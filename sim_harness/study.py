@@ -35,6 +35,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -237,9 +238,9 @@ class Study:
         chosen = first_feasible(robot, candidates, task)
         if chosen is None:
             return _feasible_outcome(f"none of the {len(order)} poses is reachable through the task", task), None
-        index, hover_q = chosen
-        pose = plan.poses[order[index]]
-        return execute_task(scene, robot, pose.matrix, pose.pregrasp_matrix, pose.width, task, hover_q), pose.rank
+        pose = plan.poses[order[chosen.index]]
+        outcome = execute_task(scene, robot, chosen.grasp, chosen.pregrasp, pose.width, task, chosen.hover_q)
+        return replace(outcome, twin=chosen.twin), pose.rank
 
     def _trial(
         self,

@@ -176,9 +176,10 @@ def test_both_arms_execute_on_a_real_can_each_in_its_own_order(world):
     for arm, order in (("antipodal", list(range(len(sampled)))), ("antipodal_scored", info["scored_order"])):
         scene.restore_state(state)
         robot.set_joint_positions(q_home)
-        chosen = first_feasible(robot, [(sampled.T_base_tcp[i], sampled.T_base_pregrasp[i]) for i in order], task)
-        assert chosen is not None and info[arm]["executed"] == order[chosen[0]], arm
-        assert info[arm]["position"] == chosen[0] + 1
+        candidates = [(sampled.T_base_tcp[i], sampled.T_base_pregrasp[i]) for i in order]
+        chosen = first_feasible(robot, candidates, task, twins=False)
+        assert chosen is not None and info[arm]["executed"] == order[chosen.index], arm
+        assert info[arm]["position"] == chosen.index + 1
     assert info["antipodal"]["executed"] != info["antipodal_scored"]["executed"]
     assert result.outcomes["antipodal"]["success"], result.outcomes["antipodal"]
 

@@ -17,7 +17,7 @@ from screwmetric.geometry.obb import OrientedBox
 from screwmetric.geometry.screw import screw_transform
 from sim_harness.execute import SUCCESS_FRACTION
 from sim_harness.objects import get_object
-from sim_harness.sequences import SEQUENCE_TASKS, eligible, moved, planned_screws, sequence_segments
+from sim_harness.sequences import SEQUENCE_TASKS, carried, eligible, moved, planned_screws, sequence_segments
 from sim_harness.study import Study, StudyConfig, study_objects
 
 BOX = OrientedBox(np.array([0.5, 0.1, 0.105]), np.eye(3), np.array([0.16, 0.06, 0.21]))
@@ -45,6 +45,21 @@ def test_a_screw_moves_with_the_object():
     turned = moved(pour, screw_transform([0, 0, 1], [0, 0, 0], np.pi / 2))
     np.testing.assert_allclose(turned.axis, [0.0, 1.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(turned.point, [-pour.point[1], pour.point[0], pour.point[2]], atol=1e-12)
+
+
+def test_a_run_carries_each_screw_through_the_turns_before_it():
+    # hand-worked: a turn about its own axis leaves that axis; the pour's lift carries the return's
+    # screw up by the lift; up and back down about one edge leave the far edge where it was
+    there, back = sequence_segments("pour_return", BOX)
+    first, later = carried([there, back])
+    np.testing.assert_array_equal(first.axis, there.axis)
+    np.testing.assert_array_equal(first.point, there.point)
+    np.testing.assert_allclose(later.axis, back.axis, atol=1e-12)
+    np.testing.assert_allclose(later.point, back.point + [0.0, 0.0, there.lift], atol=1e-12)
+    up, down, far = sequence_segments("tumble", BOX)
+    moved_far = carried([up, down, far])[2]
+    np.testing.assert_allclose(moved_far.axis, far.axis, atol=1e-12)
+    np.testing.assert_allclose(moved_far.env_points, far.env_points, atol=1e-12)
 
 
 def test_the_screws_sent_follow_the_planner_s_convention():

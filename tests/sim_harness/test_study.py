@@ -37,8 +37,8 @@ def test_a_known_box_pivot_succeeds_end_to_end(base_url, sensor):
         plan = client.plan(cloud.points, screw_axis=task.axis, screw_point=task.point, env_contacts=task.env_contacts)
         chosen = first_feasible(robot, [(p.matrix, p.pregrasp_matrix) for p in plan.poses], task)
         assert chosen is not None
-        pose = plan.poses[chosen[0]]
-        outcome = execute_task(scene, robot, pose.matrix, pose.pregrasp_matrix, pose.width, task, chosen[1])
+        pose = plan.poses[chosen.index]
+        outcome = execute_task(scene, robot, chosen.grasp, chosen.pregrasp, pose.width, task, chosen.hover_q)
     assert outcome.success, outcome
     assert outcome.turned_deg >= 0.8 * 30 and not outcome.dropped and outcome.slip_mm < 20
 
