@@ -23,10 +23,31 @@ from sim_harness.scene import Scene
 
 #: Lateral friction of the finger pads (PyBullet multiplies it with the object's coefficient).
 FINGER_FRICTION = 1.0
-#: Torsional friction of the finger pads, metres (multiplied with the object's coefficient).
-FINGER_SPINNING_FRICTION = 1.0
+#: Spinning (torsional) friction of the finger pads, metres: the metric's soft-finger torsion
+#: radius ``e_r`` (DESIGN.md section 4). Bullet does not multiply spinning coefficients: a contact's
+#: is ``s_a mu_b + s_b mu_a`` (``btManifoldResult::calculateCombinedSpinningFriction``, clamped to
+#: 10), and a pad resists a torsion up to that times its normal force. See
+#: :func:`pad_torsion_radius`. (It was 1.0 until 2026-12-21, which made the pads hold 60 times the
+#: metric's torsion: docs/harness.md.)
+FINGER_SPINNING_FRICTION = 0.01
 #: Largest force of the constraint that couples the two fingers, newtons.
 FINGER_GEAR_FORCE = 100.0
+
+
+def pad_torsion_radius(lateral_friction: float, spinning_friction: float) -> float:
+    """The soft-finger torsion radius ``e_r`` the simulated pads have on an object, metres.
+
+    Bullet combines a contact's friction as ``mu = mu_pad mu_obj`` and its spinning friction as
+    ``s = s_pad mu_obj + s_obj mu_pad``, and holds ``|tau| <= s f`` about the normal; the metric's
+    soft finger holds ``|tau| <= mu e_r f``, so ``e_r = s / mu``.
+
+    Args:
+        lateral_friction: The object's lateral friction coefficient.
+        spinning_friction: The object's spinning friction, metres.
+    """
+    mu = FINGER_FRICTION * lateral_friction
+    s = min(FINGER_SPINNING_FRICTION * lateral_friction + spinning_friction * FINGER_FRICTION, 10.0)
+    return s / mu
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ import numpy as np
 
 from screwmetric.geometry.obb import OrientedBox
 from sim_harness.execute import GRASP_FORCE
-from sim_harness.gripper import FINGER_FRICTION
+from sim_harness.gripper import FINGER_FRICTION, pad_torsion_radius
 from sim_harness.loads import ObjectLoad
 from sim_harness.objects import ObjectSpec
 from sim_harness.scene import TABLE_FRICTION
@@ -92,11 +92,13 @@ def hand_contact(spec: ObjectSpec) -> dict[str, float]:
 
     The finger pads' and the table's coefficients are 1.0, and PyBullet multiplies a pair's
     coefficients, so both frictions are the object's own; the hand closes with
-    :data:`~sim_harness.execute.GRASP_FORCE` newtons. The torsion radius stays the metric's.
+    :data:`~sim_harness.execute.GRASP_FORCE` newtons; the pads' torsion radius is
+    :func:`~sim_harness.gripper.pad_torsion_radius`'s (0.011-0.013 m on the catalogue).
     """
     return {
         "mu": spec.lateral_friction * FINGER_FRICTION,
         "mu_env": spec.lateral_friction * TABLE_FRICTION,
+        "e_r": pad_torsion_radius(spec.lateral_friction, spec.spinning_friction),
         "f_max": GRASP_FORCE,
     }
 
