@@ -216,20 +216,21 @@ class Study:
         )
         return cloud, true_object_box(scene)
 
-    def _plan(self, cloud: PartialCloud, task: Task, **options: Any) -> tuple[PlanResult, float]:
+    def _plan(self, cloud: PartialCloud, task: Task, *, ours: bool = False, **options: Any) -> tuple[PlanResult, float]:
+        """Plan ``task``; ours with ``turn_segments > 1`` sends its turn as that many equal ``screws``."""
         start = time.perf_counter()
         if self.config.rerank is not None:
             options.setdefault("rerank", self.config.rerank)
-        plan = self.client.plan(
-            cloud.points,
-            screw_axis=task.axis,
-            screw_point=task.point,
-            env_contacts=task.env_contacts,
-            # the recording colours the cloud by the region's scores; the study needs only the poses
-            include=["region_points"] if self.recording is not None else None,
-            **options,
-        )
-        return plan, (time.perf_counter() - start) * 1e3
+        n = self.config.turn_segments if ours and task.angle else 1
+        if n > 1:
+            from sim_harness.sequences import planned_screws  # it imports this module
+
+            options["screws"] = planned_screws([replace(task, angle=task.angle / n)] * n)
+        else:
+            options.update(screw_axis=task.axis, screw_point=task.point, env_contacts=task.env_contacts)
+        # the recording colours the cloud by the region's scores; the study needs only the poses
+        include = ["region_points"] if self.recording is not None else None
+        return self.client.plan(cloud.points, include=include, **options), (time.perf_counter() - start) * 1e3
 
     def _execute(
         self, scene: Scene, robot: PandaRobot, task: Task, plan: PlanResult, order: list[int]
@@ -257,7 +258,7 @@ class Study:
     ) -> TrialRecord:
         loaded = loaded or {}
         try:
-            plan, plan_ms = self._plan(cloud, task, max_poses=self.config.max_poses, **loaded)
+            plan, plan_ms = self._plan(cloud, task, ours=True, max_poses=self.config.max_poses, **loaded)
         except GraspServiceError as exc:
             failed = {"error": exc.code, "message": exc.message, "sensor": self.config.sensor}
             self._write(trial_id, spec, cloud, task, None, failed)
@@ -273,7 +274,7 @@ class Study:
             outcome, rank = self._execute(scene, robot, task, plan, list(range(len(plan.poses))))
             if rank is None:  # nothing in the region can follow the task: widen the region once
                 try:
-                    executed, _ = self._plan(cloud, task, max_poses=100, threshold=WIDE_THRESHOLD, **loaded)
+                    executed, _ = self._plan(cloud, task, ours=True, max_poses=100, threshold=WIDE_THRESHOLD, **loaded)
                     outcome, rank = self._execute(scene, robot, task, executed, list(range(len(executed.poses))))
                     widened = True
                 except GraspServiceError:

@@ -38,6 +38,10 @@ class StudyConfig:
         object_kinds: Choose the executed and loaded tasks' objects by kind (some of ``box``,
             ``cylinder``, ``urdf``): every object of those kinds of the task's size
             (:func:`~sim_harness.rescore_arms.sized_for`); ``None``: today's eligibility.
+        turn_segments: Plan our grasp for a task's turn sent as this many equal segments (the
+            request's ``screws``, :func:`~sim_harness.sequences.planned_screws`), so that the plan
+            scores it at the turn's start and along it, gravity turned in the object's frame; 1
+            sends the one screw. The baselines' plans always send the one screw.
     """
 
     objects: int = 40
@@ -54,6 +58,7 @@ class StudyConfig:
     rerank: int | None = None
     arms: tuple[str, ...] | None = None
     object_kinds: tuple[str, ...] | None = None
+    turn_segments: int = 1
 
     def __post_init__(self) -> None:
         from sim_harness.loaded_tasks import LOADED_TASKS
@@ -67,6 +72,9 @@ class StudyConfig:
                     f"unknown {name} {', '.join(map(repr, wrong)) or '(none given)'}; use some of {', '.join(allowed)}",
                     field=name,
                 )
+        if self.turn_segments < 1:
+            message = f"turn_segments must be at least 1, got {self.turn_segments}"
+            raise InvalidInputError(message, field="turn_segments")
         if self.arms is not None and "ours" not in self.arms:
             raise InvalidInputError("ours always runs: name it among the arms (e.g. ours,antipodal)", field="arms")
 

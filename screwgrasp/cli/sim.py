@@ -81,6 +81,9 @@ def sim_run(
         int | None, typer.Option("--rerank", min=0, help="The plans' exact re-rank (default: the service's).")
     ] = None,
     arms: Annotated[str | None, typer.Option("--arms", help=ARMS_HELP)] = None,
+    turn_segments: Annotated[
+        int, typer.Option("--turn-segments", min=1, help="Plan our grasp for the turn sent as N equal screws.")
+    ] = 1,
     objects_kind: Annotated[str | None, typer.Option("--objects-kind", help=OBJECTS_KIND_HELP)] = None,
     evaluate: Annotated[bool, typer.Option("--evaluate/--no-evaluate", help="FGE worker and report.")] = True,
     scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler for the FGE run.")] = None,
@@ -104,6 +107,7 @@ def sim_run(
             rerank=rerank,
             arms=_names(arms),
             object_kinds=_names(objects_kind),
+            turn_segments=turn_segments,
         )
         run = run_study(
             config,

@@ -55,7 +55,7 @@ def test_a_run_carries_each_screw_through_the_turns_before_it():
     np.testing.assert_array_equal(first.axis, there.axis)
     np.testing.assert_array_equal(first.point, there.point)
     np.testing.assert_allclose(later.axis, back.axis, atol=1e-12)
-    np.testing.assert_allclose(later.point, back.point + [0.0, 0.0, there.lift], atol=1e-12)
+    np.testing.assert_allclose(later.point, back.point + np.array([0.0, 0.0, there.lift]), atol=1e-12)
     up, down, far = sequence_segments("tumble", BOX)
     moved_far = carried([up, down, far])[2]
     np.testing.assert_allclose(moved_far.axis, far.axis, atol=1e-12)

@@ -5,13 +5,16 @@ with what the camera gives); the known pivot also runs with the ``ideal`` one.
 """
 
 import json
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 from screwgrasp_client import GraspClient
 from typer.testing import CliRunner
 
 from screwgrasp.cli import app
 from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.obb import OrientedBox
 from service.worker.trial import list_trials, read_trial
 from sim_harness.camera import CameraConfig
 from sim_harness.capture import capture_object_cloud
@@ -178,3 +181,36 @@ def test_a_trial_whose_object_cannot_be_captured_fails_alone(tmp_path, monkeypat
     assert summary.trials == 4 and summary.executed == 0
     assert [r.error for r in summary.records] == ["empty_cloud: no view saw the object"] * 4
     assert summary.by_task["pour_heavy"]["plan_errors"] == 2
+
+
+class _Recorder:
+    """A plan client that records the request's keywords (the plan itself is not needed here)."""
+
+    def __init__(self) -> None:
+        self.sent: list[dict] = []
+
+    def plan(self, points, **kwargs):
+        self.sent.append(kwargs)
+        return None
+
+
+@pytest.mark.parametrize("segments", [1, 3])
+def test_our_plan_sends_the_turn_as_equal_screws_and_the_baselines_the_one(tmp_path, segments):
+    # oracle: the segments' angles add up to the task's and each is the same line (a turn about its
+    # own axis leaves it); a pivot's edge stays where it is through its own turn
+    client = _Recorder()
+    study = Study(client, tmp_path, StudyConfig(turn_segments=segments))  # type: ignore[arg-type]
+    box = OrientedBox(np.array([0.5, 0.1, 0.105]), np.eye(3), np.array([0.16, 0.06, 0.21]))
+    task = make_task("pivot", box)
+    study._plan(SimpleNamespace(points=np.zeros((3, 3))), task, ours=True)  # type: ignore[arg-type]
+    study._plan(SimpleNamespace(points=np.zeros((3, 3))), task)  # type: ignore[arg-type]
+    ours, baseline = client.sent
+    assert "screws" not in baseline and np.allclose(baseline["screw_axis"], task.axis)
+    if segments == 1:
+        assert ours.keys() == baseline.keys()
+        return
+    assert len(ours["screws"]) == 3 and sum(s["angle"] for s in ours["screws"]) == pytest.approx(task.angle)
+    for screw in ours["screws"]:
+        np.testing.assert_allclose(screw["axis"], task.axis, atol=1e-12)
+        np.testing.assert_allclose(screw["point"], task.point, atol=1e-12)
+        np.testing.assert_allclose([p for p, _ in screw["env_contacts"]], task.env_points, atol=1e-9)
