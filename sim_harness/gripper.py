@@ -27,7 +27,7 @@ FINGER_FRICTION = 1.0
 #: radius ``e_r`` (DESIGN.md section 4). Bullet does not multiply spinning coefficients: a contact's
 #: is ``s_a mu_b + s_b mu_a`` (``btManifoldResult::calculateCombinedSpinningFriction``, clamped to
 #: 10), and a pad resists a torsion up to that times its normal force. See
-#: :func:`pad_torsion_radius`. (It was 1.0 until 2026-12-21, which made the pads hold 60 times the
+#: :func:`pad_torsion_radius`. (It was 1.0 until 2026-12-21, which made the pads hold about 50 times the
 #: metric's torsion: docs/harness.md.)
 FINGER_SPINNING_FRICTION = 0.01
 #: Largest force of the constraint that couples the two fingers, newtons.
