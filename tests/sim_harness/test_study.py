@@ -183,7 +183,7 @@ def test_a_trial_whose_object_cannot_be_captured_fails_alone(tmp_path, monkeypat
     assert summary.by_task["pour_heavy"]["plan_errors"] == 2
 
 
-class _Recorder:
+class _PlanRequests:
     """A plan client that records the request's keywords (the plan itself is not needed here)."""
 
     def __init__(self) -> None:
@@ -198,7 +198,7 @@ class _Recorder:
 def test_our_plan_sends_the_turn_as_equal_screws_and_the_baselines_the_one(tmp_path, segments):
     # oracle: the segments' angles add up to the task's and each is the same line (a turn about its
     # own axis leaves it); a pivot's edge stays where it is through its own turn
-    client = _Recorder()
+    client = _PlanRequests()
     study = Study(client, tmp_path, StudyConfig(turn_segments=segments))  # type: ignore[arg-type]
     box = OrientedBox(np.array([0.5, 0.1, 0.105]), np.eye(3), np.array([0.16, 0.06, 0.21]))
     task = make_task("pivot", box)
