@@ -258,7 +258,8 @@ def hover_pose(pregrasp: ArrayLike, task: Task) -> Matrix:
     return out
 
 
-def _in_hand(robot: PandaRobot, scene: Scene) -> Matrix:
+def in_hand(robot: PandaRobot, scene: Scene) -> Matrix:
+    """``T_TCP,object`` now, shape (4, 4): how the hand holds the object (its change is the slip)."""
     return invert(robot.tcp_pose()) @ scene.object_pose()
 
 
@@ -334,7 +335,7 @@ def execute_segment(scene: Scene, robot: PandaRobot, task: Task) -> Outcome:
 def _lift_and_turn(scene: Scene, robot: PandaRobot, task: Task, R_start: Matrix) -> Outcome:
     """The task's lift and turn with the object in the hand, measured against ``R_start`` and the hand now."""
     body = scene.require_object()
-    held = _in_hand(robot, scene)
+    held = in_hand(robot, scene)
     with scene.engaged_load():  # a task wrench (sim_harness.loads) acts from the grasp to the end
         try:
             if task.lift > 0:
@@ -355,7 +356,7 @@ def _measured(
     turned = math.degrees(turned_angle(R_start, scene.object_pose()[:3, :3], task.axis))
     left, right = robot.finger_contacts(body)
     dropped = not (left and right)
-    now = _in_hand(robot, scene)
+    now = in_hand(robot, scene)
     slip_mm = float(np.linalg.norm(now[:3, 3] - held[:3, 3])) * 1000.0
     slip_deg = math.degrees(rotation_angle(held[:3, :3], now[:3, :3]))
     ok = (

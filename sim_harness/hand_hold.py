@@ -24,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from screwmetric.geometry.se3 import invert
+from sim_harness.execute import in_hand
 from sim_harness.gripper import FINGER_FRICTION, pad_torsion_radius
 from sim_harness.loads import ObjectLoad
 from sim_harness.motion import rotation_angle
@@ -90,7 +90,7 @@ def held_torque(scene: Scene, robot: PandaRobot, name: str, force: float, axis: 
     lifted[2, 3] += 0.05
     robot.move_linear(lifted, max_velocity=0.2)
     robot.hold(60)
-    T_tcp_obj = invert(robot.tcp_pose()) @ scene.object_pose()
+    held_at = in_hand(robot, scene)
     # the hand's axis in the box's body frame {B}: the load's torque turns with the box
     in_body = scene.object_pose()[:3, :3].T @ DOWN[:, 1 if axis == "closing" else 2]
     torque, held = 0.0, TORQUE_CAP
@@ -100,8 +100,7 @@ def held_torque(scene: Scene, robot: PandaRobot, name: str, force: float, axis: 
             tx, ty, tz = (float(v) for v in torque * in_body)
             scene.object_load = ObjectLoad(torque=(tx, ty, tz))
             scene.step(RAMP_HOLD)
-            now = invert(robot.tcp_pose()) @ scene.object_pose()
-            turned = math.degrees(rotation_angle(T_tcp_obj[:3, :3], now[:3, :3]))
+            turned = math.degrees(rotation_angle(held_at[:3, :3], in_hand(robot, scene)[:3, :3]))
             if turned > SLIP_DEG or not all(robot.finger_contacts(body)):
                 held = torque - RAMP_STEP
                 break
