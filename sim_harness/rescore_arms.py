@@ -170,12 +170,22 @@ class RescoreArms:
         arms: The study's arms (``StudyConfig.arms``); only :data:`RESCORE_ARMS` among them run here.
         seed: The study's seed (with the trial's id, the sampler's).
         sampler: The grasp sampler.
+        turn_segments: ``score`` is sent the task's turn as this many equal segments (scored along
+            it), 0 the bare screw (:func:`~sim_harness.sequences.turn_request`).
 
     Raises:
         InvalidInputError: ``antipodal_scored`` asked of a client without ``score``.
     """
 
-    def __init__(self, client: object, arms: Sequence[str], seed: int, sampler: AntipodalSampler | None = None) -> None:
+    def __init__(
+        self,
+        client: object,
+        arms: Sequence[str],
+        seed: int,
+        sampler: AntipodalSampler | None = None,
+        *,
+        turn_segments: int = 1,
+    ) -> None:
         self.arms = tuple(a for a in RESCORE_ARMS if a in arms)
         if "antipodal_scored" in self.arms and not callable(getattr(client, "score", None)):
             raise InvalidInputError(
@@ -185,6 +195,7 @@ class RescoreArms:
         self.client = client
         self.seed = seed
         self.sampler = sampler or AntipodalSampler()
+        self.turn_segments = turn_segments
 
     def run(
         self,
@@ -237,6 +248,8 @@ class RescoreArms:
         self, cloud: PartialCloud, task: Task, grasps: AntipodalGrasps, loaded: Mapping[str, Any], info: dict[str, Any]
     ) -> list[int] | Outcome:
         """The service's order of ``grasps`` (rows), or the outcome when it refused; its answer goes into ``info``."""
+        from sim_harness.sequences import turn_request  # it imports the study, which imports this module
+
         client = cast(ScoreClient, self.client)
         began = time.perf_counter()
         try:
@@ -244,10 +257,8 @@ class RescoreArms:
                 cloud.points,
                 grasps.T_base_tcp,
                 convention="screwgrasp",
-                screw_axis=task.axis,
-                screw_point=task.point,
-                env_contacts=task.env_contacts,
                 widths=grasps.openings,
+                **turn_request(task, self.turn_segments),
                 **{k: loaded[k] for k in ("load", "contact") if k in loaded},
             )
         except GraspServiceError as exc:

@@ -127,6 +127,19 @@ def planned_screws(segments: list[Task]) -> list[dict[str, Any]]:
     return out
 
 
+def turn_request(task: Task, segments: int) -> dict[str, Any]:
+    """What a plan or score request says of ``task``: its turn, or the bare screw.
+
+    ``segments >= 1`` and a turn: ``screws``, the turn as that many equal segments
+    (:func:`planned_screws`), so the service scores the grasp along the turn (gravity turned in the
+    object's frame: :func:`service.planner.sequence.turn_motions`'s samples); otherwise the screw
+    and its table contacts, which the service scores where the turn starts.
+    """
+    if segments < 1 or not task.angle:
+        return {"screw_axis": task.axis, "screw_point": task.point, "env_contacts": task.env_contacts}
+    return {"screws": planned_screws([replace(task, angle=task.angle / segments)] * segments)}
+
+
 def _release(scene: Scene, robot: PandaRobot, lifted: float, last: Task) -> None:
     """Set the object down stably for the next grasp, open the hand, back off, let it settle.
 
@@ -296,4 +309,13 @@ def outcome_line(outcome: dict[str, Any]) -> str:
     return f"{head}; regrasps {outcome['regrasps']} (planned {outcome['regrasps_planned']})"
 
 
-__all__ = ["SEQUENCE_TASKS", "Outcome", "eligible", "moved", "planned_screws", "run_sequence", "sequence_trial"]
+__all__ = [
+    "SEQUENCE_TASKS",
+    "Outcome",
+    "eligible",
+    "moved",
+    "planned_screws",
+    "run_sequence",
+    "sequence_trial",
+    "turn_request",
+]

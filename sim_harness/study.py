@@ -165,7 +165,8 @@ class Study:
         # The sensor's draws come from their own stream, so the placements and screws of a seed
         # are the same whatever the sensor.
         self.sensor_rng = np.random.default_rng([self.config.seed, 415])
-        self.arms = RescoreArms(client, self.config.arms or (), self.config.seed)
+        cfg = self.config
+        self.arms = RescoreArms(client, cfg.arms or (), cfg.seed, turn_segments=cfg.turn_segments)
 
     # --- one object on the table -------------------------------------------------------------
     def _spawn(self, scene: Scene, robot: PandaRobot, spec: ObjectSpec) -> None:
@@ -216,18 +217,14 @@ class Study:
         )
         return cloud, true_object_box(scene)
 
-    def _plan(self, cloud: PartialCloud, task: Task, *, ours: bool = False, **options: Any) -> tuple[PlanResult, float]:
-        """Plan ``task``; ours with ``turn_segments > 1`` sends its turn as that many equal ``screws``."""
+    def _plan(self, cloud: PartialCloud, task: Task, *, turn: bool = False, **options: Any) -> tuple[PlanResult, float]:
+        """Plan ``task``; with ``turn`` (our executed grasp) its turn as ``turn_segments`` ``screws``."""
+        from sim_harness.sequences import turn_request  # it imports this module
+
         start = time.perf_counter()
         if self.config.rerank is not None:
             options.setdefault("rerank", self.config.rerank)
-        n = self.config.turn_segments if ours and task.angle else 1
-        if n > 1:
-            from sim_harness.sequences import planned_screws  # it imports this module
-
-            options["screws"] = planned_screws([replace(task, angle=task.angle / n)] * n)
-        else:
-            options.update(screw_axis=task.axis, screw_point=task.point, env_contacts=task.env_contacts)
+        options.update(turn_request(task, self.config.turn_segments if turn else 0))
         # the recording colours the cloud by the region's scores; the study needs only the poses
         include = ["region_points"] if self.recording is not None else None
         return self.client.plan(cloud.points, include=include, **options), (time.perf_counter() - start) * 1e3
@@ -258,7 +255,7 @@ class Study:
     ) -> TrialRecord:
         loaded = loaded or {}
         try:
-            plan, plan_ms = self._plan(cloud, task, ours=True, max_poses=self.config.max_poses, **loaded)
+            plan, plan_ms = self._plan(cloud, task, turn=execute, max_poses=self.config.max_poses, **loaded)
         except GraspServiceError as exc:
             failed = {"error": exc.code, "message": exc.message, "sensor": self.config.sensor}
             self._write(trial_id, spec, cloud, task, None, failed)
@@ -274,7 +271,8 @@ class Study:
             outcome, rank = self._execute(scene, robot, task, plan, list(range(len(plan.poses))))
             if rank is None:  # nothing in the region can follow the task: widen the region once
                 try:
-                    executed, _ = self._plan(cloud, task, ours=True, max_poses=100, threshold=WIDE_THRESHOLD, **loaded)
+                    wide = {"max_poses": 100, "threshold": WIDE_THRESHOLD, **loaded}
+                    executed, _ = self._plan(cloud, task, turn=True, **wide)
                     outcome, rank = self._execute(scene, robot, task, executed, list(range(len(executed.poses))))
                     widened = True
                 except GraspServiceError:

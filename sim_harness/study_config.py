@@ -38,10 +38,12 @@ class StudyConfig:
         object_kinds: Choose the executed and loaded tasks' objects by kind (some of ``box``,
             ``cylinder``, ``urdf``): every object of those kinds of the task's size
             (:func:`~sim_harness.rescore_arms.sized_for`); ``None``: today's eligibility.
-        turn_segments: Plan our grasp for a task's turn sent as this many equal segments (the
-            request's ``screws``, :func:`~sim_harness.sequences.planned_screws`), so that the plan
-            scores it at the turn's start and along it, gravity turned in the object's frame; 1
-            sends the one screw. The baselines' plans always send the one screw.
+        turn_segments: Our executed grasp's plan (and the re-rank arm's ``score``) is sent the
+            task's turn as this many equal segments (the request's ``screws``,
+            :func:`~sim_harness.sequences.turn_request`), so that the service scores the grasp
+            along the turn, gravity turned in the object's frame; 0 sends the bare screw, scored
+            where the turn starts (the behaviour before 2026-12-21). The baselines' plans always
+            send the bare screw; so do the random-screw trials, which FGE scores at the start.
     """
 
     objects: int = 40
@@ -72,8 +74,8 @@ class StudyConfig:
                     f"unknown {name} {', '.join(map(repr, wrong)) or '(none given)'}; use some of {', '.join(allowed)}",
                     field=name,
                 )
-        if self.turn_segments < 1:
-            message = f"turn_segments must be at least 1, got {self.turn_segments}"
+        if self.turn_segments < 0:
+            message = f"turn_segments must be at least 0, got {self.turn_segments}"
             raise InvalidInputError(message, field="turn_segments")
         if self.arms is not None and "ours" not in self.arms:
             raise InvalidInputError("ours always runs: name it among the arms (e.g. ours,antipodal)", field="arms")

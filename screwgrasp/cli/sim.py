@@ -82,7 +82,12 @@ def sim_run(
     ] = None,
     arms: Annotated[str | None, typer.Option("--arms", help=ARMS_HELP)] = None,
     turn_segments: Annotated[
-        int, typer.Option("--turn-segments", min=1, help="Plan our grasp for the turn sent as N equal screws.")
+        int,
+        typer.Option(
+            "--turn-segments",
+            min=0,
+            help="Send our grasp's plan the task's turn as N equal screws, scored along it (0: the bare screw).",
+        ),
     ] = 1,
     objects_kind: Annotated[str | None, typer.Option("--objects-kind", help=OBJECTS_KIND_HELP)] = None,
     evaluate: Annotated[bool, typer.Option("--evaluate/--no-evaluate", help="FGE worker and report.")] = True,

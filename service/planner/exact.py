@@ -112,17 +112,30 @@ def rerank(
     return out
 
 
-def exact_plans(face_plans: tuple[FacePlan, ...], noise: float | None, params: MetricParams) -> list[FacePlan]:
+def exact_plans(
+    face_plans: tuple[FacePlan, ...],
+    noise: float | None,
+    params: MetricParams,
+    along: tuple[tuple[FacePlan, ...], ...] = (),
+) -> list[FacePlan]:
     """The face pairs scored by the SOCP at every occupied cell's measured contacts.
 
     Etas are filled (infeasible cells at the worst feasible eta), rounded to solver tolerance and
     min-max normalised over every pair together; unoccupied cells score 0 (no surface was
     measured there). The scores are the priority, and ``cell_eta`` holds every feasible eta.
+
+    ``along``: the same face pairs where the task has taken them further (a turn's later samples,
+    :func:`~service.planner.sequence.turn_motions`: their gravity and environment contacts, the
+    same grid and cloud). A cell's eta is then its least over ``face_plans`` and each of them, and
+    it is feasible where it is in every one: what the grasp can do at the hardest point of the turn.
     """
     found = []
-    for fp in face_plans:
+    for k, fp in enumerate(face_plans):
         cells = np.argwhere(fp.occupied)
         eta, ok, _ = cell_etas(fp, cells, noise, params)
+        for later in along:
+            eta_k, ok_k, _ = cell_etas(later[k], cells, noise, params)
+            eta, ok = np.minimum(eta, eta_k), ok & ok_k
         found.append((cells, eta, ok))
     eta_all = np.concatenate([e for _, e, _ in found])
     ok_all = np.concatenate([o for _, _, o in found])

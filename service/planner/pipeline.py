@@ -49,9 +49,8 @@ from service.planner.sequence import (
     joint_plans,
     moved_pose,
     run_region,
-    score_segment,
+    score_turn,
     segment_motions,
-    segment_setup,
 )
 from service.planner.task import ScrewSegment, Task
 from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult, SequenceGrasp, SequencePlan
@@ -162,22 +161,19 @@ def plan_sequence(
     clock.add(setup.timing_ms)
     motions = segment_motions(segments)
     scored = [
-        score_segment(segment_setup(setup, seg, motion, opts), scorer, opts, clock.lap)
-        for seg, motion in zip(segments, motions, strict=False)
+        score_turn(setup, seg, motion, scorer, opts, clock.lap) for seg, motion in zip(segments, motions, strict=False)
     ]
     found: dict[tuple[int, int], tuple[list[FacePlan], float, list[GraspPose]]] = {}
 
     def run_poses(a: int, b: int) -> tuple[list[FacePlan], float, list[GraspPose]]:
         if (a, b) not in found:
-            if a == b:
-                plans, cut = scored[a].plans, scored[a].cut
+            # a run's joint region (and a turn's, scored along it) widened where its cells give
+            # no pose (sequence.JOIN_CUTS)
+            plans = scored[a].plans if a == b else joint_plans(scored, a, b)
+            for cut in scored[a].cuts(opts.threshold) if a == b else joint_cuts(opts.threshold):
                 found[a, b] = (plans, cut, rank_poses(plans, cut, opts, setup.cloud.noise))
-            else:  # the joint region, widened where its cells give no pose (sequence.JOIN_CUTS)
-                plans = joint_plans(scored, a, b)
-                for cut in joint_cuts(opts.threshold):
-                    found[a, b] = (plans, cut, rank_poses(plans, cut, opts, setup.cloud.noise))
-                    if found[a, b][2]:
-                        break
+                if found[a, b][2]:
+                    break
         return found[a, b]
 
     runs = grasp_runs([s.region for s in scored], lambda a, b: bool(run_poses(a, b)[2]))

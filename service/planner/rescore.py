@@ -39,10 +39,11 @@ axis, ``z`` the approach):
 4. **The SOCP** (DESIGN.md section 4) of every graspable candidate, in one batch per segment, in
    {O} of the object's box (origin at its centre, ``z`` = up, gravity ``-9.81 up``; the load's
    mass and centre of mass, default 0.5 kg at the box centre). A sequence of screws scores each
-   segment with its gravity and environment contacts (:func:`~service.planner.sequence.segment_in_object`).
+   segment with its gravity and environment contacts (:func:`~service.planner.sequence.segment_in_object`),
+   along its turn where the turn tilts gravity, as a plan does (:func:`~service.planner.sequence.turn_motions`).
 5. **Ranking.** A candidate's score is its eta min-max normalised over the feasible graspable
-   candidates (one segment), or the least of those over the segments (a sequence; feasible means
-   in every segment). Graspable feasible candidates first, best score first (then eta); then the
+   candidates (one segment), or the least of those over the segments and their samples (a
+   sequence; feasible means in every one). Graspable feasible candidates first, best score first (then eta); then the
    graspable ones the SOCP finds infeasible; then the rest, in the order of their reasons and
    then as given.
 """
@@ -74,7 +75,7 @@ from service.planner.finger_closing import (
 )
 from service.planner.gripper import Gripper
 from service.planner.object_cloud import StageClock, object_cloud
-from service.planner.sequence import check_segments, segment_in_object, segment_motions
+from service.planner.sequence import check_segments, segment_in_object, segment_motions, turn_motions
 from service.planner.task import Task
 from service.planner.types import PlanOptions
 
@@ -152,17 +153,22 @@ class ScoreResult:
 
 def _segments_in_object(
     task: Task, to_object: Array, start: MetricParams, opts: PlanOptions
-) -> list[tuple[Screw, Array, Array, MetricParams]]:
-    """Every segment's ``(screw, env_points, env_normals, params)`` in {O}; one screw is one segment."""
+) -> list[tuple[int, Screw, Array, Array, MetricParams]]:
+    """Every scored sample's ``(segment, screw, env_points, env_normals, params)`` in {O}.
+
+    One screw is one segment scored where it is; a segment of a sequence is scored along its turn
+    where the turn tilts gravity (:func:`~service.planner.sequence.turn_motions`), one row a sample.
+    """
     if isinstance(task, Screw):
         env_p, env_n = env_in_object(opts, to_object)
-        return [(transform_screw(to_object, task), env_p, env_n, start)]
+        return [(0, transform_screw(to_object, task), env_p, env_n, start)]
     check_segments(task)
-    motions = segment_motions(task)
+    up = np.asarray(opts.up, dtype=np.float64)
     out = []
-    for seg, motion in zip(task, motions, strict=False):
-        screw, env_p, env_n, params = segment_in_object(seg, motion, to_object, start, opts)
-        out.append((screw, env_p, env_n, start if params is None else params))
+    for s, (seg, motion) in enumerate(zip(task, segment_motions(task), strict=False)):
+        for _, at in turn_motions(seg, motion, up):
+            screw, env_p, env_n, params = segment_in_object(seg, at, to_object, start, opts)
+            out.append((s, screw, env_p, env_n, start if params is None else params))
     return out
 
 
@@ -222,30 +228,41 @@ def score_grasps(
     start_params = opts.params.with_updates(gravity=tuple(float(v) for v in to_object[:3, :3] @ (-g_norm * obj.up)))
     if opts.load is not None:
         start_params = opts.load.in_object(to_object, obj.box.center, start_params)
-    segments = _segments_in_object(task, to_object, start_params, opts)
+    samples = _segments_in_object(task, to_object, start_params, opts)
     ok = np.array([c.reason is None for c in closed], dtype=bool)
-    etas = np.full((len(segments), count), np.nan)
-    statuses: list[list[str | None]] = [[None] * count for _ in segments]
+    etas = np.full((len(samples), count), np.nan)
+    statuses: list[list[str | None]] = [[None] * count for _ in samples]
     if ok.any():
         idx = np.flatnonzero(ok)
         contacts_o = np.stack([transform_points(to_object, closed[i].contacts) for i in idx])
         normals_o = np.stack([closed[i].normals @ to_object[:3, :3].T for i in idx])
-        for s, (screw, env_p, env_n, params) in enumerate(segments):
+        for s, (_, screw, env_p, env_n, params) in enumerate(samples):
             solved = solve_batch(contacts_o, normals_o, screw.l, env_p, env_n, params)
             feasible = solved.feasible
             etas[s, idx] = np.where(feasible, solved.eta, np.nan)
             for j, i in enumerate(idx):
                 statuses[s][i] = str(solved.status[j])
     clock.lap("socp")
-    candidates = _ranked(closed, etas, statuses, T_request_tcp, opts)
+    candidates = _ranked(closed, etas, statuses, [sample[0] for sample in samples], T_request_tcp, opts)
     return ScoreResult(candidates, obj.box, T_request_object, obj.cloud, g, clock.total())
 
 
 def _ranked(
-    closed: list[ClosedFingers], etas: Array, statuses: list[list[str | None]], T_request_tcp: Array, opts: PlanOptions
+    closed: list[ClosedFingers],
+    etas: Array,
+    statuses: list[list[str | None]],
+    segment_of: list[int],
+    T_request_tcp: Array,
+    opts: PlanOptions,
 ) -> tuple[ScoredGrasp, ...]:
-    """The candidates, scored and in the order of the module docstring (5)."""
+    """The candidates, scored and in the order of the module docstring (5).
+
+    ``etas`` and ``statuses`` hold a row per scored sample, ``segment_of`` its segment: a
+    candidate's eta of a segment is its least over the segment's samples (``None`` where one is
+    infeasible).
+    """
     count = len(closed)
+    rows_of = [np.flatnonzero(np.asarray(segment_of) == s) for s in range(segment_of[-1] + 1)]
     feasible = np.all(np.isfinite(etas), axis=0)
     scores = np.full(count, np.nan)
     if feasible.any():
@@ -278,7 +295,9 @@ def _ranked(
                 eta=float(least[i]) if feasible[i] else None,
                 status=status if c.reason is None else None,
                 score=float(scores[i]) if feasible[i] else None,
-                segment_etas=tuple(None if not np.isfinite(e) else float(e) for e in etas[:, i]),
+                segment_etas=tuple(
+                    float(etas[rows, i].min()) if np.all(np.isfinite(etas[rows, i])) else None for rows in rows_of
+                ),
                 matrix=matrix,
                 pregrasp_matrix=pregrasp,
                 opening=c.opening,

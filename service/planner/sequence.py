@@ -17,8 +17,15 @@ before segment ``i`` is (right-handed turns, :func:`~screwmetric.geometry.screw.
   the object's start frame they are ``M_i^-1 e``.
 
 Each segment scores the plan's grid as a plan does (:func:`~service.planner.exact.scored_plans`).
-A cell's score relative to its segment's best occupied cell is ``r_i``; segment ``i``'s region is
-the occupied cells with ``r_i >= threshold``, the plan's own region rule. A run of consecutive
+A segment that turns gravity in {O} (its axis not vertical) is scored **along its turn**, not only
+where it starts: at ``M_i exp([S_i] t theta_i)`` for ``t = 0, 1/K, ..., 1``,
+``K = ceil(|theta_i| / TURN_STEP)`` (:func:`turn_motions`; a 90 degree pour at 0, 30, 60 and 90
+degrees), each sample with its gravity and the world's contacts where that turn puts them. A
+pour's contents have no moment about the pour axis at its start; half way round they do, and a
+grasp far from the centre of mass loses its hold there. The segment's score of a cell is the
+least over the samples of its score relative to that sample's best occupied cell, over the
+best occupied cell's least (so 1 at the segment's best), ``r_i``; segment ``i``'s region is the
+occupied cells with ``r_i >= threshold``, the plan's own region rule. A run of consecutive
 segments ``a..b`` can be served by one grasp when their regions share a cell; its joint score is
 ``min_i r_i`` over the run and its region the cells scoring at least ``threshold``. The fewest
 grasps come from extending each run as far as its regions keep a common cell: a run that
@@ -35,6 +42,7 @@ planner regrasps only where the segments' regions part or the hand cannot reach 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -46,7 +54,7 @@ from screwmetric.geometry.pivot import EnvContact
 from screwmetric.geometry.screw import Screw, screw_motion, transform_screw
 from screwmetric.geometry.se3 import invert, transform_points
 from screwmetric.socp.problem import MetricParams
-from service.planner.exact import scored_plans
+from service.planner.exact import exact_plans, scored_plans
 from service.planner.faces import FacePlan, PlanSetup, env_in_object
 from service.planner.scoring import PairScorer, SocpScorer
 from service.planner.task import ScrewSegment
@@ -56,6 +64,8 @@ Array = NDArray[np.float64]
 
 #: Gravity in {O} within this of the plan's (m/s^2) is the plan's: a turn about the vertical.
 GRAVITY_TOLERANCE = 1e-9
+#: The largest turn between two samples of a segment's turn that tilts gravity (radians; module docstring).
+TURN_STEP = math.radians(30.0)
 #: The joint scores a run of segments widens its region to, in turn, when its common cells at the
 #: plan's threshold give no pose (module docstring); those above the plan's threshold are skipped.
 JOIN_CUTS = (0.6, 0.5)
@@ -87,6 +97,31 @@ def _moved_env(contacts: tuple[EnvContact, ...], motion: Array) -> tuple[EnvCont
         normal = back[:3, :3] @ np.asarray(e.normal, dtype=np.float64)
         out.append(EnvContact(tuple(float(v) for v in point), tuple(float(v) for v in normal)))  # type: ignore[arg-type]
     return tuple(out)
+
+
+def turn_motions(segment: ScrewSegment, motion: Array, up: Array) -> list[tuple[float, Array]]:
+    """Where ``segment``'s turn is scored: ``(t theta_i, M_i exp([S_i] t theta_i))``, request frame.
+
+    Args:
+        segment: The segment (its screw as at the task's start, fixed to the object).
+        motion: ``M_i``, the object's motion before the segment, shape (4, 4).
+        up: The request frame's up, shape (3,) (gravity along ``-up``).
+
+    Returns:
+        ``(0, M_i)`` first, then, where the turn tilts gravity in the object's frame (``R^T up`` moves:
+        the screw's axis is not vertical), one motion each :data:`TURN_STEP` or less along the turn
+        and its end: ``t = k / K``, ``k = 1..K``, ``K = ceil(|theta_i| / TURN_STEP)``. A turn about
+        the vertical, or no turn, is scored at its start alone.
+    """
+    steps = math.ceil(abs(segment.angle) / TURN_STEP - 1e-9)
+    start_up = motion[:3, :3].T @ up
+    out = [(0.0, motion)]
+    for k in range(1, steps + 1):
+        angle = segment.angle * k / steps
+        at = motion @ screw_motion(segment.screw, angle)
+        if np.max(np.abs(at[:3, :3].T @ up - start_up)) > GRAVITY_TOLERANCE:
+            out.append((angle, at))
+    return out
 
 
 def segment_in_object(
@@ -141,6 +176,7 @@ class ScoredSegment:
         cut: The segment's region threshold on its own scores (``threshold`` x its best occupied cell's).
         scorer: The scorer that scored it (the SOCP outside the network's envelope).
         scorer_reason: Why it is not the one asked for, else ``None``.
+        samples: Where along its turn it was scored (1: at its start alone; :func:`turn_motions`).
     """
 
     plans: list[FacePlan]
@@ -149,6 +185,17 @@ class ScoredSegment:
     cut: float
     scorer: PairScorer
     scorer_reason: str | None
+    samples: int = 1
+
+    def cuts(self, threshold: float) -> tuple[float, ...]:
+        """The cuts its poses are looked for at, in turn.
+
+        Its own cut; for one scored along its turn (its scores the least of several, like a run's)
+        the lower :func:`joint_cuts` after it, and last every occupied cell (cut 0): a turn has no
+        regrasp to fall back on, so where the hand reaches none of the cells good all along the
+        turn, its poses are the reachable cells that are best all along it.
+        """
+        return (self.cut,) if self.samples == 1 else (*joint_cuts(threshold), 0.0)
 
     def summary(self, index: int, object_pose: Array) -> SegmentPlan:
         """What the response says of the segment (``object_pose``: ``T_request,O`` at its start)."""
@@ -165,6 +212,37 @@ def score_segment(setup: PlanSetup, scorer: PairScorer, opts: PlanOptions, lap: 
     relative = [fp.scores / best if best > 0.0 else np.where(fp.occupied, 1.0, 0.0) for fp in plans]
     region = [fp.occupied & (r >= opts.threshold) for fp, r in zip(plans, relative, strict=True)]
     return ScoredSegment(plans, relative, region, opts.threshold * best, used, reason)
+
+
+def score_turn(
+    setup: PlanSetup,
+    segment: ScrewSegment,
+    motion: Array,
+    scorer: PairScorer,
+    opts: PlanOptions,
+    lap: Callable[[str], None],
+) -> ScoredSegment:
+    """Score ``segment`` (``motion``: ``M_i``) along its turn (module docstring; :func:`turn_motions`).
+
+    A segment scored at its start alone is :func:`score_segment`'s, the network's with its exact
+    re-rank inside the training envelope. One scored at several samples is scored by the exact
+    SOCP at every occupied cell's measured contacts, a cell's eta its least over the samples
+    (:func:`~service.planner.exact.exact_plans` ``along`` them): a tilted gravity lies outside any
+    network's training data, and the least eta is what the grasp can do at the turn's hardest point.
+    """
+    turns = turn_motions(segment, motion, np.asarray(opts.up, dtype=np.float64))
+    if len(turns) == 1:
+        return score_segment(segment_setup(setup, segment, motion, opts), scorer, opts, lap)
+    first, *later = (segment_setup(setup, segment, m, opts).faces for _, m in turns)
+    plans = exact_plans(first, setup.cloud.noise, opts.params, tuple(later))
+    lap("score")
+    lap("rerank")
+    best = max(float(fp.scores[fp.occupied].max()) for fp in plans)
+    relative = [fp.scores / best if best > 0.0 else np.where(fp.occupied, 1.0, 0.0) for fp in plans]
+    region = [fp.occupied & (r >= opts.threshold) for fp, r in zip(plans, relative, strict=True)]
+    angles = ", ".join(f"{math.degrees(angle):.0f}" for angle, _ in turns)
+    reason = f"gravity turns in the object's frame along the turn: scored by the exact SOCP, the least eta at {angles} degrees"
+    return ScoredSegment(plans, relative, region, opts.threshold * best, SocpScorer(opts.params), reason, len(turns))
 
 
 def grasp_runs(

@@ -128,9 +128,11 @@ def test_the_scored_arm_executes_in_the_fake_services_order_and_sends_it_the_tas
     np.testing.assert_array_equal(call["grasps"], grasps.T_base_tcp)
     np.testing.assert_array_equal(call["widths"], grasps.openings)
     np.testing.assert_array_equal(call["points"], cloud.points)
-    np.testing.assert_allclose(call["screw_axis"], task.axis)
-    np.testing.assert_allclose(call["screw_point"], task.point)
-    assert call["load"] == told["load"] and call["contact"] == told["contact"] and call["env_contacts"] == []
+    (screw,) = call["screws"]  # the task's turn, to be scored along it
+    np.testing.assert_allclose(screw["axis"], task.axis)
+    np.testing.assert_allclose(screw["point"], task.point)
+    assert screw["angle"] == pytest.approx(task.angle) and screw["env_contacts"] == []
+    assert call["load"] == told["load"] and call["contact"] == told["contact"] and "screw_axis" not in call
     assert result.outcomes["antipodal"]["success"] and result.meta["antipodal_scored_success"] is True
 
 

@@ -194,7 +194,7 @@ class _PlanRequests:
         return None
 
 
-@pytest.mark.parametrize("segments", [1, 3])
+@pytest.mark.parametrize("segments", [0, 1, 3])
 def test_our_plan_sends_the_turn_as_equal_screws_and_the_baselines_the_one(tmp_path, segments):
     # oracle: the segments' angles add up to the task's and each is the same line (a turn about its
     # own axis leaves it); a pivot's edge stays where it is through its own turn
@@ -202,14 +202,16 @@ def test_our_plan_sends_the_turn_as_equal_screws_and_the_baselines_the_one(tmp_p
     study = Study(client, tmp_path, StudyConfig(turn_segments=segments))  # type: ignore[arg-type]
     box = OrientedBox(np.array([0.5, 0.1, 0.105]), np.eye(3), np.array([0.16, 0.06, 0.21]))
     task = make_task("pivot", box)
-    study._plan(SimpleNamespace(points=np.zeros((3, 3))), task, ours=True)  # type: ignore[arg-type]
+    study._plan(SimpleNamespace(points=np.zeros((3, 3))), task, turn=True)  # type: ignore[arg-type]
     study._plan(SimpleNamespace(points=np.zeros((3, 3))), task)  # type: ignore[arg-type]
     ours, baseline = client.sent
     assert "screws" not in baseline and np.allclose(baseline["screw_axis"], task.axis)
-    if segments == 1:
+    if segments == 0:  # the bare screw, as the baselines send it
         assert ours.keys() == baseline.keys()
         return
-    assert len(ours["screws"]) == 3 and sum(s["angle"] for s in ours["screws"]) == pytest.approx(task.angle)
+    assert "screw_axis" not in ours and "env_contacts" not in ours
+    assert len(ours["screws"]) == segments
+    assert sum(s["angle"] for s in ours["screws"]) == pytest.approx(task.angle)
     for screw in ours["screws"]:
         np.testing.assert_allclose(screw["axis"], task.axis, atol=1e-12)
         np.testing.assert_allclose(screw["point"], task.point, atol=1e-12)

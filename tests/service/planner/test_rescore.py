@@ -161,12 +161,41 @@ def test_a_heavier_object_has_a_smaller_eta_and_a_sequence_scores_each_segment()
     for c in seq.candidates:
         assert c.segment_etas == pytest.approx((by[c.index], by[c.index]), rel=1e-6)
     # turned a quarter about the vertical first, the pour's axis still moves with the object: eta is
-    # invariant to a turn about gravity (gravity in {O} unchanged)
+    # invariant to a turn about gravity (gravity in {O} unchanged), so the pour scores as it does alone
+    alone = {
+        c.index: c.segment_etas[0]
+        for c in score_grasps(BOX.points, (ScrewSegment(pour, 0.3),), grasps, PlanOptions()).candidates
+    }
     turned = (ScrewSegment(screw_from_axis_point([0, 0, 1], [0.5, 0, 0]), np.pi / 2), ScrewSegment(pour, 0.3))
     seq = score_grasps(BOX.points, turned, grasps, PlanOptions())
     for c in seq.candidates:
-        assert c.segment_etas[1] == pytest.approx(by[c.index], rel=1e-6)
+        assert c.segment_etas[1] == pytest.approx(alone[c.index], rel=1e-6)
         assert c.eta == pytest.approx(min(c.segment_etas), rel=1e-9)
+
+
+def test_a_pour_is_scored_at_its_hardest_point_along_the_turn():
+    """A 0.9 rad pour about x is scored at its start, 0.45 and 0.9 rad (steps of at most 30 degrees): the least eta.
+
+    Oracle: the cvxpy reference at each candidate's contacts, gravity turned by hand
+    (``R_x(theta)^T g = (0, -g sin theta, -g cos theta)``), the centre of mass raised 3 cm.
+    """
+    pour = screw_from_axis_point([1, 0, 0], [0.5, 0.0, 0.23])
+    com = (0.5, 0.0, 0.135)
+    load = TaskLoad(mass=0.5, com=com)
+    result = score_grasps(BOX.points, (ScrewSegment(pour, 0.9),), NEAR_CENTRE, PlanOptions(load=load))
+    to_o = invert(result.object_frame)
+    rot = to_o[:3, :3]
+    for c in result.candidates:
+        local, n = transform_points(to_o, c.contacts), c.normals @ rot.T
+        etas = []
+        for theta in (0.0, 0.45, 0.9):
+            g = rot @ np.array([0.0, -9.81 * np.sin(theta), -9.81 * np.cos(theta)])
+            params = MetricParams(mass=0.5, gravity=tuple(g), com=tuple(transform_points(to_o, np.array([com]))[0]))
+            instance = make_instance(local[0], n[0], local[1], n[1], rot @ pour.l)
+            etas.append(solve_reference(instance, params).eta)
+        assert c.eta == pytest.approx(min(etas), abs=1e-4)
+        assert c.segment_etas == pytest.approx((min(etas),), abs=1e-4)
+        assert min(etas) < etas[0] - 0.01  # the turn's hardest point is not its start: the test can tell
 
 
 def test_the_same_grasps_in_another_convention_score_identically():

@@ -9,19 +9,24 @@ exact SOCP's); and the single-screw plan itself for a sequence of one segment.
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from screwmetric.errors import InvalidInputError
 from screwmetric.geometry.obb import OrientedBox
 from screwmetric.geometry.pivot import EnvContact, pivot_edge
 from screwmetric.geometry.screw import screw_from_axis_point, screw_motion, transform_screw
+from screwmetric.geometry.se3 import invert, transform_points
 from screwmetric.geometry.synthetic import sensor_scene
+from screwmetric.socp import solve_reference
+from screwmetric.socp.problem import MetricParams, make_instance
 from service.planner.faces import prepare
 from service.planner.pipeline import plan, plan_sequence
-from service.planner.sequence import grasp_runs, segment_motions, segment_setup
-from service.planner.task import ScrewSegment
+from service.planner.sequence import grasp_runs, segment_motions, segment_setup, turn_motions
+from service.planner.task import ScrewSegment, TaskLoad
 from service.planner.types import PlanOptions
 
 BOX = (0.16, 0.06, 0.21)
@@ -94,9 +99,10 @@ def test_a_tilted_segment_sees_gravity_and_the_table_where_they_are():
 
 
 def test_one_segment_plans_as_one_screw(scorer):
+    """A segment with no turn is scored where it starts, as one screw is (a turn is sampled: below)."""
     scene = sensor_scene(extents=BOX, n=4000, noise=0.001, outliers=0.02)
     one = plan(scene.points, scene.truth.screw, PlanOptions(env_contacts=scene.truth.env), scorer=scorer)
-    seq = plan_sequence(scene.points, [ScrewSegment(scene.truth.screw, 0.5, scene.truth.env)], scorer=scorer)
+    seq = plan_sequence(scene.points, [ScrewSegment(scene.truth.screw, 0.0, scene.truth.env)], scorer=scorer)
     assert seq.sequence is not None and seq.sequence.single_grasp and seq.sequence.regrasps == 0
     np.testing.assert_array_equal(seq.region_indices, one.region_indices)
     assert len(seq.poses) == len(one.poses)
@@ -184,19 +190,23 @@ def test_a_run_without_a_pose_is_shortened_from_its_end():
 
 
 def test_a_pour_and_return_widens_its_shared_cells_before_it_regrasps(scorer, monkeypatch):
-    """A juice box poured about its long axis and back: at the plan's threshold the two segments
-    share cells only by the table, where the hand cannot go; half of each segment's best is enough
-    for one grasp, so the planner keeps one instead of setting the box down on its side."""
+    """A juice box poured about its long axis and back, each turn scored at its start alone: at the
+    plan's threshold the two segments share cells only by the table, where the hand cannot go; half
+    of each segment's best is enough for one grasp, so the planner keeps one instead of setting the
+    box down on its side."""
     import service.planner.sequence as sequence
+
+    monkeypatch.setattr(sequence, "TURN_STEP", math.inf)  # no samples along the turns
 
     ext = (0.063, 0.04, 0.105)
     scene = sensor_scene(extents=ext, n=6000, noise=0.001, seed=0)
     pour = screw_from_axis_point([1, 0, 0], scene.truth.center + np.array([0.0, 0.0, ext[2] / 2 + 0.02]))
     segments = [ScrewSegment(pour, np.pi / 2), ScrewSegment(pour, -np.pi / 2)]
+    cuts = sequence.JOIN_CUTS
     monkeypatch.setattr(sequence, "JOIN_CUTS", ())
     strict = plan_sequence(scene.points, segments, scorer=scorer)
     assert strict.sequence is not None and strict.sequence.regrasps == 1  # the case needs the widening
-    monkeypatch.undo()
+    monkeypatch.setattr(sequence, "JOIN_CUTS", cuts)
     seq = plan_sequence(scene.points, segments, scorer=scorer)
     assert seq.sequence is not None and seq.sequence.single_grasp and seq.sequence.regrasps == 0
     grasp = seq.sequence.grasps[0]
@@ -205,3 +215,73 @@ def test_a_pour_and_return_widens_its_shared_cells_before_it_regrasps(scorer, mo
     # widening was needed: some pose lies below the plan's threshold.
     scores = [p.score for p in seq.poses]
     assert min(scores) >= sequence.JOIN_CUTS[-1] - 1e-12 and min(scores) < PlanOptions().threshold
+
+
+def test_a_turn_is_sampled_every_thirty_degrees_and_at_its_end():
+    up = np.array([0.0, 0.0, 1.0])
+    pour = screw_from_axis_point([1, 0, 0], [0, 0, 0.3])
+    turns = turn_motions(ScrewSegment(pour, np.pi / 2), np.eye(4), up)
+    assert [a for a, _ in turns] == pytest.approx(np.radians([0, 30, 60, 90]))
+    # by hand: a quarter turn about x through (0, 0, 0.3) takes the origin to (0, 0.3, 0.3)
+    np.testing.assert_allclose(turns[-1][1] @ [0, 0, 0, 1], [0, 0.3, 0.3, 1], atol=1e-12)
+    assert [a for a, _ in turn_motions(ScrewSegment(pour, np.radians(100)), np.eye(4), up)] == pytest.approx(
+        np.radians([0, 25, 50, 75, 100])
+    )
+    assert [a for a, _ in turn_motions(ScrewSegment(pour, -np.pi / 4), np.eye(4), up)] == pytest.approx(
+        np.radians([0, -22.5, -45])
+    )
+    # a later segment starts where the earlier ones left the object; a turn about the vertical is not sampled
+    before = screw_motion(screw_from_axis_point([0, 1, 0], [0, 0, 0]), 0.4)
+    (start, at), *rest = turn_motions(ScrewSegment(pour, 0.3), before, up)
+    assert start == 0.0 and len(rest) == 1
+    np.testing.assert_allclose(at, before)
+    np.testing.assert_allclose(rest[0][1], before @ screw_motion(pour, 0.3), atol=1e-12)
+    spin = ScrewSegment(screw_from_axis_point([0, 0, 1], [0.5, 0, 0]), np.pi)
+    assert [a for a, _ in turn_motions(spin, np.eye(4), up)] == [0.0]
+
+
+def _least_eta(pose, result, pour, com, mass, thetas):
+    """The cvxpy reference at ``pose``'s contacts in its pair's {O}, gravity turned by hand at each angle."""
+    to_o = invert(result.contact_faces[pose.faces].frame.transform())
+    rot = to_o[:3, :3]
+    local = transform_points(to_o, pose.contacts)
+    side = np.sign(local[1, 1] - local[0, 1])  # the pads press along +-y of {O}
+    n = np.array([[0.0, side, 0.0], [0.0, -side, 0.0]])
+    etas = []
+    for theta in thetas:
+        turned = Rotation.from_rotvec(np.asarray(pour.l) * theta).as_matrix()
+        params = MetricParams(
+            mass=mass,
+            gravity=tuple(rot @ turned.T @ np.array([0.0, 0.0, -9.81])),  # R_O^T R^T g
+            com=tuple(transform_points(to_o, np.asarray([com]))[0]),
+        )
+        result_k = solve_reference(make_instance(local[0], n[0], local[1], n[1], rot @ pour.l), params)
+        etas.append(result_k.eta if result_k.eta is not None else -np.inf)
+    return min(etas)
+
+
+def test_a_heavy_pour_is_planned_for_the_hardest_point_of_its_turn(scorer):
+    """A tall carton whose contents sit 8 cm above its centre, poured a quarter turn about its long axis.
+
+    At the start gravity has no moment about the pour axis; half way round it has. Scored at its
+    start alone, the plan's first pose cannot hold the pour at 30-90 degrees (negative eta, the
+    reference solver with gravity turned by hand); scored along the turn, its first pose can, and
+    carries the least eta of the turn.
+    """
+    ext = (0.10, 0.05, 0.25)
+    scene = sensor_scene(extents=ext, n=4000, noise=0.001)
+    centre = scene.truth.center
+    pour = screw_from_axis_point(scene.truth.rotation[:, 0], centre + np.array([0.0, 0.0, ext[2] / 2 + 0.02]))
+    com = centre + np.array([0.0, 0.0, 0.08])
+    opts = PlanOptions(load=TaskLoad(mass=1.2, com=tuple(com)))
+    start_only = plan(scene.points, pour, opts, scorer=scorer)
+    along = plan_sequence(scene.points, [ScrewSegment(pour, np.pi / 2)], opts, scorer=scorer)
+    assert along.sequence is not None and along.poses
+    segment = along.sequence.segments[0]
+    assert segment.scorer == "socp" and "0, 30, 60, 90 degrees" in (segment.scorer_reason or "")
+    thetas = np.radians([0, 30, 60, 90])
+    first = along.poses[0]
+    least = _least_eta(first, along, pour, com, 1.2, thetas)
+    assert first.eta == pytest.approx(least, abs=2e-4)
+    assert least > 0.0
+    assert _least_eta(start_only.poses[0], start_only, pour, com, 1.2, thetas) < 0.0
