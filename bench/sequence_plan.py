@@ -3,12 +3,17 @@
 On ``sensor_scene``'s 16 x 6 x 21 cm box (1 mm noise, 2 % strays, ``--points`` points), in process,
 the shipped network, p50 of ``--runs`` plans after 3 warm-up plans:
 
-* ``single``: the pivot about the bottom edge (``plan``);
-* ``one segment``: the same pivot as a sequence of one (``plan_sequence``);
+* ``single``: the pivot about the bottom edge (``plan``), scored where it starts;
+* ``one segment, no turn``: the same pivot as a sequence of one with no turn (``plan_sequence``;
+  the network's, as ``single``);
+* ``the pivot's turn``: the pivot by 0.3 rad as one segment, scored along its turn (at 0 and
+  0.3 rad, the exact SOCP at every cell: ``service.planner.sequence.turn_motions``);
+* ``a pour's turn``: a quarter turn about the long horizontal axis 2 cm above the top (at 0, 30,
+  60 and 90 degrees);
 * ``three vertical turns``: a turn about the vertical through the box centre, three times (gravity
-  stays along -z of {O}: every segment is the network's);
-* ``pivot then pour``: the pivot by 0.3 rad, then a turn about the box's long horizontal axis
-  through its centre (tilted by the pivot: the second segment is the exact SOCP's, every cell).
+  stays along -z of {O}: every segment is the network's, at its start);
+* ``pivot then pour``: the pivot by 0.3 rad, then 1.5 rad about the box's long horizontal axis
+  through its centre (both scored along their turns).
 
     .venv/bin/python bench/sequence_plan.py [--points 20000] [--runs 30] [--json]
 """
@@ -45,9 +50,15 @@ def main() -> None:
     pivot = ScrewSegment(truth.screw, 0.3, truth.env)
     up = screw_from_axis_point(truth.rotation[:, 2], truth.center)
     long_axis = screw_from_axis_point(truth.rotation[:, 0], truth.center)
+    top = truth.center + truth.rotation[:, 2] * (0.5 * truth.extents[2] + 0.02)
+    pour = ScrewSegment(screw_from_axis_point(truth.rotation[:, 0], top), np.pi / 2)
     cases = {
         "single": lambda: plan(scene.points, truth.screw, PlanOptions(env_contacts=truth.env), scorer=scorer),
-        "one segment": lambda: plan_sequence(scene.points, [pivot], scorer=scorer),
+        "one segment, no turn": lambda: plan_sequence(
+            scene.points, [ScrewSegment(truth.screw, 0.0, truth.env)], scorer=scorer
+        ),
+        "the pivot's turn": lambda: plan_sequence(scene.points, [pivot], scorer=scorer),
+        "a pour's turn": lambda: plan_sequence(scene.points, [pour], scorer=scorer),
         "three vertical turns": lambda: plan_sequence(scene.points, [ScrewSegment(up, 1.0)] * 3, scorer=scorer),
         "pivot then pour": lambda: plan_sequence(scene.points, [pivot, ScrewSegment(long_axis, 1.5)], scorer=scorer),
     }
@@ -66,6 +77,7 @@ def main() -> None:
             "segments": 1 if seq is None else len(seq.segments),
             "regrasps": 0 if seq is None else seq.regrasps,
             "scorers": [result.scorer] if seq is None else [s.scorer for s in seq.segments],
+            "samples": [1] if seq is None else [len(s.turn_angles) for s in seq.segments],
         }
     if args.json:
         print(json.dumps({"points": args.points, "runs": args.runs, "cases": rows}))
@@ -74,7 +86,7 @@ def main() -> None:
     for name, row in rows.items():
         print(
             f"{name:>22}: {row['p50_ms']:7.1f} ms  segments {row['segments']}, regrasps {row['regrasps']}, "
-            f"scorers {'/'.join(row['scorers'])}"
+            f"scorers {'/'.join(row['scorers'])}, samples {'/'.join(map(str, row['samples']))}"
         )
 
 

@@ -326,7 +326,7 @@ def plan_result_to_body(
 def _sequence_to_body(sequence: SequencePlan) -> dict[str, Any]:
     segments = [
         {"index": s.index, "object_pose": pose_frame_body(s.object_pose), "scorer": s.scorer}
-        | {"scorer_reason": s.scorer_reason, "region_cells": s.region_cells}
+        | {"scorer_reason": s.scorer_reason, "region_cells": s.region_cells, "turn_angles": list(s.turn_angles)}
         for s in sequence.segments
     ]
     return {

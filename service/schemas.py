@@ -305,6 +305,10 @@ class SegmentOut(WireModel):
     scorer: str
     scorer_reason: str | None = None
     region_cells: int = Field(description="Occupied cells in the segment's region.")
+    turn_angles: list[float] = Field(
+        description="Where along its turn the segment was scored, radians from its start: [0] at its start alone; "
+        "a turn that tilts gravity in the object's frame every 30 degrees and at its end (the least eta of them)."
+    )
 
 
 class SequenceGraspOut(WireModel):

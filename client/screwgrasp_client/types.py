@@ -185,7 +185,9 @@ class SegmentPlan:
     """How one segment of a sequence scored the grid.
 
     Its place (``index``, 0 first), ``object_pose`` (``T_request,O`` at its start, (4, 4)),
-    ``scorer``, ``scorer_reason`` (why the exact SOCP scored it) and ``region_cells``.
+    ``scorer``, ``scorer_reason`` (why the exact SOCP scored it), ``region_cells`` and
+    ``turn_angles`` (where along its turn it was scored, radians from its start; ``(0,)``: the
+    start alone).
     """
 
     index: int
@@ -193,6 +195,7 @@ class SegmentPlan:
     scorer: str
     scorer_reason: str | None
     region_cells: int
+    turn_angles: tuple[float, ...] = (0.0,)
 
     @classmethod
     def from_json(cls, body: dict[str, Any]) -> SegmentPlan:
@@ -203,6 +206,7 @@ class SegmentPlan:
             str(body["scorer"]),
             body.get("scorer_reason"),
             int(body["region_cells"]),
+            tuple(float(a) for a in body.get("turn_angles") or (0.0,)),
         )
 
 

@@ -80,12 +80,14 @@ def _sequence_line(runs: Sequence[CommandRun]) -> str:
 def sequence_cost(doc: Mapping[str, Any]) -> str:
     """docs/planner.md's table: each case's p50, segments, regrasps and scorers, the single plan first."""
     run = runs_of(doc, "sequence-cost")[0]
-    rows = [
-        [name, f"{row['p50_ms']:.1f}", str(row["segments"]), str(row["regrasps"]), " / ".join(row["scorers"])]
-        for name, row in run.raw["cases"].items()
-    ]
-    head = ["case", "p50 (ms)", "segments", "regrasps", "scorer per segment"]
-    return "\n".join([*markdown_table(head, ["---", "---:", "---:", "---:", "---"], rows), "", f"`{run.command}`."])
+    rows = []
+    for name, row in run.raw["cases"].items():
+        samples = " / ".join(str(n) for n in row.get("samples", [1] * row["segments"]))
+        rows.append([name, f"{row['p50_ms']:.1f}", str(row["segments"]), str(row["regrasps"])])
+        rows[-1] += [" / ".join(row["scorers"]), samples]
+    head = ["case", "p50 (ms)", "segments", "regrasps", "scorer per segment", "samples along each turn"]
+    align = ["---", "---:", "---:", "---:", "---", "---"]
+    return "\n".join([*markdown_table(head, align, rows), "", f"`{run.command}`."])
 
 
 #: The sequence tasks of issue #14, as ``sim run --tasks`` names them.

@@ -176,7 +176,8 @@ class ScoredSegment:
         cut: The segment's region threshold on its own scores (``threshold`` x its best occupied cell's).
         scorer: The scorer that scored it (the SOCP outside the network's envelope).
         scorer_reason: Why it is not the one asked for, else ``None``.
-        samples: Where along its turn it was scored (1: at its start alone; :func:`turn_motions`).
+        angles: Where along its turn it was scored, radians from its start (``(0,)``: at its start
+            alone; :func:`turn_motions`).
     """
 
     plans: list[FacePlan]
@@ -185,7 +186,7 @@ class ScoredSegment:
     cut: float
     scorer: PairScorer
     scorer_reason: str | None
-    samples: int = 1
+    angles: tuple[float, ...] = (0.0,)
 
     def cuts(self, threshold: float) -> tuple[float, ...]:
         """The cuts its poses are looked for at, in turn.
@@ -195,13 +196,13 @@ class ScoredSegment:
         regrasp to fall back on, so where the hand reaches none of the cells good all along the
         turn, its poses are the reachable cells that are best all along it.
         """
-        return (self.cut,) if self.samples == 1 else (*joint_cuts(threshold), 0.0)
+        return (self.cut,) if len(self.angles) == 1 else (*joint_cuts(threshold), 0.0)
 
     def summary(self, index: int, object_pose: Array) -> SegmentPlan:
         """What the response says of the segment (``object_pose``: ``T_request,O`` at its start)."""
         cells = int(sum(int(np.count_nonzero(r)) for r in self.region))
         used = "socp" if isinstance(self.scorer, SocpScorer) else "network"
-        return SegmentPlan(index, object_pose, used, self.scorer_reason, cells)
+        return SegmentPlan(index, object_pose, used, self.scorer_reason, cells, self.angles)
 
 
 def score_segment(setup: PlanSetup, scorer: PairScorer, opts: PlanOptions, lap: Callable[[str], None]) -> ScoredSegment:
@@ -241,8 +242,9 @@ def score_turn(
     relative = [fp.scores / best if best > 0.0 else np.where(fp.occupied, 1.0, 0.0) for fp in plans]
     region = [fp.occupied & (r >= opts.threshold) for fp, r in zip(plans, relative, strict=True)]
     angles = ", ".join(f"{math.degrees(angle):.0f}" for angle, _ in turns)
-    reason = f"gravity turns in the object's frame along the turn: scored by the exact SOCP, the least eta at {angles} degrees"
-    return ScoredSegment(plans, relative, region, opts.threshold * best, SocpScorer(opts.params), reason, len(turns))
+    reason = f"gravity turns in the object's frame: the exact SOCP along the turn, the least eta at {angles} degrees"
+    used = SocpScorer(opts.params)
+    return ScoredSegment(plans, relative, region, opts.threshold * best, used, reason, tuple(a for a, _ in turns))
 
 
 def grasp_runs(

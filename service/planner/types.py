@@ -248,6 +248,8 @@ class SegmentPlan:
         scorer: ``network`` or ``socp`` for this segment.
         scorer_reason: Why the exact SOCP scored it (outside the network's envelope), else ``None``.
         region_cells: Occupied cells in the segment's region.
+        turn_angles: Where along its turn the segment was scored, radians from its start (``(0,)``:
+            at its start alone; a turn that tilts gravity every 30 degrees and at its end).
     """
 
     index: int
@@ -255,6 +257,7 @@ class SegmentPlan:
     scorer: str
     scorer_reason: str | None
     region_cells: int
+    turn_angles: tuple[float, ...] = (0.0,)
 
 
 @dataclass(frozen=True)

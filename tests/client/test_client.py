@@ -451,6 +451,10 @@ def test_every_transport_answers_the_same_sequence(server):
         np.testing.assert_allclose(seq.grasps[0].poses[0].matrix, r.poses[0].matrix, atol=1e-6)
         shapes.append([(g.first, g.last, g.region_cells, len(g.poses)) for g in seq.grasps])
         shapes[-1].append(tuple(s.scorer for s in seq.segments))
+        # both turns tilt gravity in {O} (the second's axis, vertical at the start, is tilted by the
+        # pivot): the pivot is scored at its start and end, the 1 rad turn every 0.5 rad
+        assert seq.segments[0].turn_angles == pytest.approx((0.0, 0.3))
+        assert seq.segments[1].turn_angles == pytest.approx((0.0, -0.5, -1.0))
     assert shapes[0] == shapes[1] == shapes[2]
 
 

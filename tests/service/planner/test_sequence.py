@@ -280,6 +280,7 @@ def test_a_heavy_pour_is_planned_for_the_hardest_point_of_its_turn(scorer):
     segment = along.sequence.segments[0]
     assert segment.scorer == "socp" and "0, 30, 60, 90 degrees" in (segment.scorer_reason or "")
     thetas = np.radians([0, 30, 60, 90])
+    assert segment.turn_angles == pytest.approx(thetas)
     first = along.poses[0]
     least = _least_eta(first, along, pour, com, 1.2, thetas)
     assert first.eta == pytest.approx(least, abs=2e-4)
