@@ -116,12 +116,13 @@ def planned_screws(segments: list[Task]) -> list[dict[str, Any]]:
     """The ``screws`` of a plan request: each screw as at the start, table contacts at its segment's start.
 
     The planner's motions are the turns alone (a lift is a translation the metric does not see);
-    the table contacts of a later segment are where the turns so far put them.
+    the table contacts of a later segment are where the turns so far put the object's edge on the
+    table, their normals the table's (a world contact's normal does not turn with the object).
     """
     out, motion = [], np.eye(4)
     for seg in segments:
         here = moved(seg, motion)
-        env = list(zip(here.env_points, here.env_normals, strict=True))
+        env = list(zip(here.env_points, seg.env_normals, strict=True))
         out.append({"axis": seg.axis, "point": seg.point, "angle": seg.angle, "env_contacts": env})
         motion = motion @ screw_transform(seg.axis, seg.point, seg.angle)
     return out

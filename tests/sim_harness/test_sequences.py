@@ -72,6 +72,10 @@ def test_the_screws_sent_follow_the_planner_s_convention():
     # the turn about the pivot edge leaves the edge where it was; after up and down, nothing moved
     np.testing.assert_allclose([p for p, _ in sent[1]["env_contacts"]], up.env_points, atol=1e-12)
     np.testing.assert_allclose([p for p, _ in sent[2]["env_contacts"]], far.env_points, atol=1e-12)
+    # the table's normal is the world's up in every segment, tilted object or not (the pivot back
+    # starts with the box tilted 30 degrees on its edge; the table under it is not)
+    for seg in sent:
+        np.testing.assert_allclose([n for _, n in seg["env_contacts"]], [[0.0, 0.0, 1.0]] * 2, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", SEQUENCE_TASKS)
