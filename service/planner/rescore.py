@@ -151,7 +151,7 @@ class ScoreResult:
     timing_ms: dict[str, float]
 
 
-def _segments_in_object(
+def _samples_in_object(
     task: Task, to_object: Array, start: MetricParams, opts: PlanOptions
 ) -> list[tuple[int, Screw, Array, Array, MetricParams]]:
     """Every scored sample's ``(segment, screw, env_points, env_normals, params)`` in {O}.
@@ -228,7 +228,7 @@ def score_grasps(
     start_params = opts.params.with_updates(gravity=tuple(float(v) for v in to_object[:3, :3] @ (-g_norm * obj.up)))
     if opts.load is not None:
         start_params = opts.load.in_object(to_object, obj.box.center, start_params)
-    samples = _segments_in_object(task, to_object, start_params, opts)
+    samples = _samples_in_object(task, to_object, start_params, opts)
     ok = np.array([c.reason is None for c in closed], dtype=bool)
     etas = np.full((len(samples), count), np.nan)
     statuses: list[list[str | None]] = [[None] * count for _ in samples]

@@ -22,10 +22,11 @@ where it starts: at ``M_i exp([S_i] t theta_i)`` for ``t = 0, 1/K, ..., 1``,
 ``K = ceil(|theta_i| / TURN_STEP)`` (:func:`turn_motions`; a 90 degree pour at 0, 30, 60 and 90
 degrees), each sample with its gravity and the world's contacts where that turn puts them. A
 pour's contents have no moment about the pour axis at its start; half way round they do, and a
-grasp far from the centre of mass loses its hold there. The segment's score of a cell is the
-least over the samples of its score relative to that sample's best occupied cell, over the
-best occupied cell's least (so 1 at the segment's best), ``r_i``; segment ``i``'s region is the
-occupied cells with ``r_i >= threshold``, the plan's own region rule. A run of consecutive
+grasp far from the centre of mass loses its hold there. Such a segment is scored by the exact
+SOCP at every occupied cell and sample, a cell's eta its least over the samples, the cells'
+scores those least etas min-max normalised (:func:`score_turn`). A cell's score relative to its
+segment's best occupied cell is ``r_i``; segment ``i``'s region is the occupied cells with
+``r_i >= threshold``, the plan's own region rule. A run of consecutive
 segments ``a..b`` can be served by one grasp when their regions share a cell; its joint score is
 ``min_i r_i`` over the run and its region the cells scoring at least ``threshold``. The fewest
 grasps come from extending each run as far as its regions keep a common cell: a run that
@@ -208,11 +209,22 @@ class ScoredSegment:
 def score_segment(setup: PlanSetup, scorer: PairScorer, opts: PlanOptions, lap: Callable[[str], None]) -> ScoredSegment:
     """Score one segment's setup as a plan scores its face pairs, with its region."""
     plans, used, reason = scored_plans(setup, scorer, opts, lap)
+    return _scored_segment(plans, used, reason, opts.threshold)
+
+
+def _scored_segment(
+    plans: list[FacePlan],
+    used: PairScorer,
+    reason: str | None,
+    threshold: float,
+    angles: tuple[float, ...] = (0.0,),
+) -> ScoredSegment:
+    """The segment of scored ``plans``: its cells relative to its best occupied cell, and its region."""
     best = max(float(fp.scores[fp.occupied].max()) for fp in plans)
     # every occupied cell scoring the worst (best 0): all of them are the region, as in a plan
     relative = [fp.scores / best if best > 0.0 else np.where(fp.occupied, 1.0, 0.0) for fp in plans]
-    region = [fp.occupied & (r >= opts.threshold) for fp, r in zip(plans, relative, strict=True)]
-    return ScoredSegment(plans, relative, region, opts.threshold * best, used, reason)
+    region = [fp.occupied & (r >= threshold) for fp, r in zip(plans, relative, strict=True)]
+    return ScoredSegment(plans, relative, region, threshold * best, used, reason, angles)
 
 
 def score_turn(
@@ -238,13 +250,9 @@ def score_turn(
     plans = exact_plans(first, setup.cloud.noise, opts.params, tuple(later))
     lap("score")
     lap("rerank")
-    best = max(float(fp.scores[fp.occupied].max()) for fp in plans)
-    relative = [fp.scores / best if best > 0.0 else np.where(fp.occupied, 1.0, 0.0) for fp in plans]
-    region = [fp.occupied & (r >= opts.threshold) for fp, r in zip(plans, relative, strict=True)]
-    angles = ", ".join(f"{math.degrees(angle):.0f}" for angle, _ in turns)
-    reason = f"gravity turns in the object's frame: the exact SOCP along the turn, the least eta at {angles} degrees"
-    used = SocpScorer(opts.params)
-    return ScoredSegment(plans, relative, region, opts.threshold * best, used, reason, tuple(a for a, _ in turns))
+    degrees = ", ".join(f"{math.degrees(angle):.0f}" for angle, _ in turns)
+    reason = f"gravity turns in the object's frame: the exact SOCP along the turn, the least eta at {degrees} degrees"
+    return _scored_segment(plans, SocpScorer(opts.params), reason, opts.threshold, tuple(a for a, _ in turns))
 
 
 def grasp_runs(
