@@ -92,15 +92,14 @@ def _turn(task: Task) -> Matrix:
 
 
 def moved(task: Task, motion: Matrix) -> Task:
-    """``task`` with its screw and table contacts carried by ``motion`` (the object's so far)."""
+    """``task`` with its screw and table contacts carried by ``motion`` (the object's so far).
+
+    The contacts' points are the object's edge, carried with it; their normals are the table's,
+    which does not turn with the object.
+    """
     rot, shift = motion[:3, :3], motion[:3, 3]
-    return replace(
-        task,
-        axis=rot @ task.axis,
-        point=rot @ task.point + shift,
-        env_points=task.env_points @ rot.T + shift,
-        env_normals=task.env_normals @ rot.T,
-    )
+    points = task.env_points @ rot.T + shift
+    return replace(task, axis=rot @ task.axis, point=rot @ task.point + shift, env_points=points)
 
 
 def carried(run: list[Task]) -> list[Task]:
@@ -117,12 +116,12 @@ def planned_screws(segments: list[Task]) -> list[dict[str, Any]]:
 
     The planner's motions are the turns alone (a lift is a translation the metric does not see);
     the table contacts of a later segment are where the turns so far put the object's edge on the
-    table, their normals the table's (a world contact's normal does not turn with the object).
+    table, their normals the table's (:func:`moved`).
     """
     out, motion = [], np.eye(4)
     for seg in segments:
         here = moved(seg, motion)
-        env = list(zip(here.env_points, seg.env_normals, strict=True))
+        env = list(zip(here.env_points, here.env_normals, strict=True))
         out.append({"axis": seg.axis, "point": seg.point, "angle": seg.angle, "env_contacts": env})
         motion = motion @ screw_transform(seg.axis, seg.point, seg.angle)
     return out

@@ -43,7 +43,11 @@ RERANKED_PRIORITY = 2.0
 
 
 def cell_etas(
-    fp: FacePlan, cells: NDArray[np.int64], noise: float | None, params: MetricParams
+    fp: FacePlan,
+    cells: NDArray[np.int64],
+    noise: float | None,
+    params: MetricParams,
+    contacts: Array | None = None,
 ) -> tuple[Array, NDArray[np.bool_], Array]:
     """The SOCP at ``cells``' measured finger contacts.
 
@@ -52,12 +56,15 @@ def cell_etas(
         cells: ``(ci, cj)``, shape (M, 2).
         noise: The depth noise the box fit measured, metres (widens the contacts' layer), or ``None``.
         params: The plan's SOCP parameters (the pair's own where it has them: :meth:`FacePlan.task_params`).
+        contacts: The cells' contacts as this function returned them for the same pair's grid and
+            cloud (another sample of a turn), shape (M, 2, 3) in {O}; ``None`` measures them.
 
     Returns:
         ``(eta, feasible, contacts)``: shapes (M,) in N m (meaningless where infeasible), (M,)
         and (M, 2, 3) in {O}.
     """
-    contacts = cell_contacts(fp.face_cloud(noise), cells).contacts
+    if contacts is None:
+        contacts = cell_contacts(fp.face_cloud(noise), cells).contacts
     if cells.shape[0] == 0:
         return np.zeros(0), np.zeros(0, dtype=bool), contacts
     normals = np.broadcast_to(fp.grid.normals[:1], contacts.shape)
@@ -132,9 +139,9 @@ def exact_plans(
     found = []
     for k, fp in enumerate(face_plans):
         cells = np.argwhere(fp.occupied)
-        eta, ok, _ = cell_etas(fp, cells, noise, params)
-        for later in along:
-            eta_k, ok_k, _ = cell_etas(later[k], cells, noise, params)
+        eta, ok, contacts = cell_etas(fp, cells, noise, params)
+        for later in along:  # the same grid and cloud: the same contacts
+            eta_k, ok_k, _ = cell_etas(later[k], cells, noise, params, contacts)
             eta, ok = np.minimum(eta, eta_k), ok & ok_k
         found.append((cells, eta, ok))
     eta_all = np.concatenate([e for _, e, _ in found])
