@@ -313,6 +313,7 @@ def plan_result_to_body(
         else [],
         "cloud": cloud_report_to_body(result.cloud),
         "poses": poses,
+        "pose_checks": result.pose_checks.to_dict(),
         "gripper": result.gripper.to_dict(),
         "scorer": result.scorer,
         "scorer_reason": result.scorer_reason,
@@ -339,6 +340,7 @@ def _sequence_to_body(sequence: SequencePlan) -> dict[str, Any]:
                 "set_down_pose": None if g.set_down_pose is None else pose_frame_body(g.set_down_pose),
                 "region_cells": g.region_cells,
                 "poses": _poses_to_body(g.poses),
+                "pose_checks": g.pose_checks.to_dict(),
             }
             for g in sequence.grasps
         ],

@@ -251,6 +251,25 @@ class RegionOut(WireModel):
     scores: list[float] = Field(default_factory=list, description="Their scores (as indices).")
 
 
+class PoseChecksOut(WireModel):
+    """What the poses step tried, and why it dropped the candidates it dropped.
+
+    A candidate is a grasp centre with one approach face; a dropped one counts at the first check
+    it fails (too_wide, too_deep, below_support, collides), so candidates = too_wide + too_deep +
+    below_support + collides + feasible.
+    """
+
+    centres: int = Field(description="Grasp centres tried: occupied cells above the region's cut (or region points).")
+    steep: int = Field(description="Of them, where the measured surface leans past the pads' friction cone: not tried.")
+    candidates: int = Field(description="(centres - steep) x 3 centre and approach pairs checked.")
+    too_wide: int = Field(description="The opening needed past the measured surface exceeds the hand's.")
+    too_deep: int = Field(description="The fingers do not reach the grasp centre through that face.")
+    below_support: int = Field(description="The hand would reach below the support plane (the box's bottom).")
+    collides: int = Field(description="The hand meets points of the object or of the scene's other objects.")
+    feasible: int = Field(description="Passed every check.")
+    returned: int = Field(description="Poses answered: min(feasible, max_poses).")
+
+
 class PoseOut(WireModel):
     """A ranked TCP pose in the request frame."""
 
@@ -322,6 +341,7 @@ class SequenceGraspOut(WireModel):
     )
     region_cells: int = Field(description="Occupied cells in every region of its segments.")
     poses: list[PoseOut] = Field(description="Ranked poses, request frame, at object_pose.")
+    pose_checks: PoseChecksOut = Field(description="What was tried for these poses, and why the rest were dropped.")
 
 
 class SequenceOut(WireModel):
@@ -350,6 +370,7 @@ class PlanResponse(WireModel):
     )
     cloud: CloudReportOut
     poses: list[PoseOut]
+    pose_checks: PoseChecksOut = Field(description="What the poses step tried, and why it dropped the rest.")
     gripper: dict[str, float | str]
     scorer: str
     scorer_reason: str | None = Field(

@@ -235,7 +235,8 @@ class Study:
         candidates = [(plan.poses[i].matrix, plan.poses[i].pregrasp_matrix) for i in order]
         chosen = first_feasible(robot, candidates, task)
         if chosen is None:
-            return _feasible_outcome(f"none of the {len(order)} poses is reachable through the task", task), None
+            why = f" ({plan.pose_checks.summary()})" if not order and plan.pose_checks else ""
+            return _feasible_outcome(f"none of the {len(order)} poses is reachable through the task{why}", task), None
         pose = plan.poses[order[chosen.index]]
         outcome = execute_task(scene, robot, chosen.grasp, chosen.pregrasp, pose.width, task, chosen.hover_q)
         return replace(outcome, twin=chosen.twin), pose.rank

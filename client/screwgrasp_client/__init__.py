@@ -12,6 +12,7 @@ from screwgrasp_client.errors import (
 )
 from screwgrasp_client.evaluation import Evaluation
 from screwgrasp_client.http import AsyncGraspClient, GraspClient
+from screwgrasp_client.pose_checks import PoseChecks
 from screwgrasp_client.scoring import ScoredGrasp, ScoreResult
 from screwgrasp_client.types import (
     CloudReport,
@@ -37,6 +38,7 @@ __all__ = [
     "PayloadTooLargeError",
     "PlanResult",
     "Pose",
+    "PoseChecks",
     "RequestTimeoutError",
     "ScoreResult",
     "ScoredGrasp",

@@ -8,6 +8,8 @@ from typing import Any, Literal, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from screwgrasp_client.pose_checks import PoseChecks
+
 Array = NDArray[np.float64]
 
 
@@ -221,6 +223,8 @@ class SequenceGrasp:
             (4, 4); ``None`` for the last grasp.
         region_cells: Occupied cells in every region of its segments.
         poses: Ranked poses, request frame, at ``object_pose``.
+        pose_checks: What was tried for them and why the rest were dropped (``None``: a service
+            that does not say).
     """
 
     first: int
@@ -229,6 +233,7 @@ class SequenceGrasp:
     set_down_pose: Array | None
     region_cells: int
     poses: list[Pose]
+    pose_checks: PoseChecks | None = None
 
     @classmethod
     def from_json(cls, body: dict[str, Any]) -> SequenceGrasp:
@@ -241,6 +246,7 @@ class SequenceGrasp:
             None if down is None else np.asarray(down["matrix"], dtype=np.float64),
             int(body["region_cells"]),
             [Pose.from_json(p) for p in body["poses"]],
+            _pose_checks(body),
         )
 
 
@@ -298,6 +304,8 @@ class PlanResult:
         timing_ms: The service's stage timings.
         sequence: The sequence's plan when the request gave ``screws`` (``poses`` and the region
             are then its first grasp's), else ``None``.
+        pose_checks: What the service's poses step tried, and why it dropped the rest (why
+            ``poses`` is short or empty); ``None`` from a service that does not say.
         ros: With ``format="ros"``: ``{"poses": [geometry_msgs/PoseStamped], "grasps":
             [moveit_msgs/Grasp]}`` as JSON-shaped dicts (``rclpy``'s message fields), else ``None``.
         raw: The whole response body.
@@ -322,6 +330,7 @@ class PlanResult:
     model: str
     timing_ms: dict[str, float]
     sequence: SequencePlan | None = None
+    pose_checks: PoseChecks | None = None
     ros: dict[str, Any] | None = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -349,6 +358,13 @@ class PlanResult:
             model=body["model"],
             timing_ms=dict(body["timing_ms"]),
             sequence=None if body.get("sequence") is None else SequencePlan.from_json(body["sequence"]),
+            pose_checks=_pose_checks(body),
             ros=body.get("ros"),
             raw=body,
         )
+
+
+def _pose_checks(body: dict[str, Any]) -> PoseChecks | None:
+    """``body["pose_checks"]`` parsed, ``None`` where the body has none."""
+    checks = body.get("pose_checks")
+    return None if checks is None else PoseChecks.from_json(checks)

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+from screwgrasp_client import PoseChecks
 
 from models.names import DEFAULT_MODEL
 from screwgrasp.cli.output import print_json, reported_errors
@@ -283,6 +284,7 @@ def plan(
         if p.certificate is not None:
             eta = f"  eta {p.certificate.eta:.4f} N m" if p.certificate.eta is not None else f"  {p.certificate.status}"
         typer.echo(f"{p.rank:>4} {p.score:6.3f} {p.approach_face:>4}  {pos:<28} {quat:<34} {p.width:6.4f}{eta}")
+    typer.echo(PoseChecks.from_json(body.pose_checks.model_dump()).summary())
     if body.sequence is not None:
         seq = body.sequence
         typer.echo(f"sequence: {len(seq.segments)} segments, {len(seq.grasps)} grasps ({seq.regrasps} regrasps)")

@@ -26,7 +26,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,9 +53,26 @@ from service.planner.sequence import (
     segment_motions,
 )
 from service.planner.task import ScrewSegment, Task
-from service.planner.types import GraspPose, GridCells, PlanOptions, PlanResult, SequenceGrasp, SequencePlan
+from service.planner.types import (
+    GraspPose,
+    GridCells,
+    PlanOptions,
+    PlanResult,
+    PoseChecks,
+    SequenceGrasp,
+    SequencePlan,
+)
 
 Array = NDArray[np.float64]
+
+
+class _RunPoses(NamedTuple):
+    """A run of a sequence's segments: its face pairs, the cut its poses came from, the poses, their checks."""
+
+    plans: list[FacePlan]
+    cut: float
+    poses: list[GraspPose]
+    checks: PoseChecks
 
 
 @lru_cache(maxsize=4)
@@ -163,30 +180,30 @@ def plan_sequence(
     scored = [
         score_turn(setup, seg, motion, scorer, opts, clock.lap) for seg, motion in zip(segments, motions, strict=False)
     ]
-    found: dict[tuple[int, int], tuple[list[FacePlan], float, list[GraspPose]]] = {}
+    found: dict[tuple[int, int], _RunPoses] = {}
 
-    def run_poses(a: int, b: int) -> tuple[list[FacePlan], float, list[GraspPose]]:
+    def run_poses(a: int, b: int) -> _RunPoses:
         if (a, b) not in found:
             # a run's joint region (and a turn's, scored along it) widened where its cells give
             # no pose (sequence.JOIN_CUTS)
             plans = scored[a].plans if a == b else joint_plans(scored, a, b)
             for cut in scored[a].cuts(opts.threshold) if a == b else joint_cuts(opts.threshold):
-                found[a, b] = (plans, cut, rank_poses(plans, cut, opts, setup.cloud.noise))
-                if found[a, b][2]:
+                found[a, b] = _RunPoses(plans, cut, *rank_poses(plans, cut, opts, setup.cloud.noise))
+                if found[a, b].poses:
                     break
         return found[a, b]
 
-    runs = grasp_runs([s.region for s in scored], lambda a, b: bool(run_poses(a, b)[2]))
+    runs = grasp_runs([s.region for s in scored], lambda a, b: bool(run_poses(a, b).poses))
     clock.lap("sequence")
-    plans, cut, poses = run_poses(*runs[0])
+    plans, cut, poses, checks = run_poses(*runs[0])
     first = scored[0]
-    result = _result(setup, plans, cut, first.scorer, first.scorer_reason, opts, clock, poses)
+    result = _result(setup, plans, cut, first.scorer, first.scorer_reason, opts, clock, (poses, checks))
     frame = result.object_frame
     grasps = []
     for n, (a, b) in enumerate(runs):
-        poses = list(result.poses) if n == 0 else run_poses(a, b)[2]
-        run_plans, run_cut, _ = run_poses(a, b)
-        common = run_region(scored, a, b, run_plans, run_cut)
+        run = run_poses(a, b)
+        poses = list(result.poses) if n == 0 else run.poses
+        common = run_region(scored, a, b, run.plans, run.cut)
         grasps.append(
             SequenceGrasp(
                 a,
@@ -195,6 +212,7 @@ def plan_sequence(
                 None if n == len(runs) - 1 else motions[b + 1] @ frame,
                 common,
                 tuple(moved_pose(p, motions[a]) for p in poses),
+                run.checks,
             )
         )
     sequence = SequencePlan(
@@ -228,11 +246,12 @@ def _result(
     scorer_reason: str | None,
     opts: PlanOptions,
     clock: StageClock,
-    ranked: list[GraspPose] | None = None,
+    ranked: tuple[list[GraspPose], PoseChecks] | None = None,
 ) -> PlanResult:
     """Steps 3-5 on scored face pairs: the region at ``cut``, the ranked poses, the certificates.
 
-    ``ranked``: the poses when the caller has ranked them already (a sequence's first grasp).
+    ``ranked``: the poses and their checks when the caller has ranked them already (a sequence's
+    first grasp).
     """
     kept_scores = np.full(setup.points.shape[0], -np.inf)
     for fp in face_plans:
@@ -244,7 +263,7 @@ def _result(
     centroid = np.asarray(in_region @ setup.points, dtype=np.float64) / max(1, int(np.count_nonzero(in_region)))
     clock.lap("region")
 
-    poses = rank_poses(face_plans, cut, opts, setup.cloud.noise) if ranked is None else ranked
+    poses, checks = rank_poses(face_plans, cut, opts, setup.cloud.noise) if ranked is None else ranked
     clock.lap("poses")
 
     if opts.certify and poses:
@@ -264,6 +283,7 @@ def _result(
         point_scores=point_scores,
         cloud=setup.cloud,
         poses=tuple(poses),
+        pose_checks=checks,
         gripper=opts.gripper,
         scorer="socp" if isinstance(scorer, SocpScorer) else "network",
         scorer_reason=scorer_reason,

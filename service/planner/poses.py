@@ -13,6 +13,11 @@ clearance (or by two noise sigmas, where the measurement is that uncertain), and
 of their footprint (:class:`~service.planner.clearance.SurfaceEnvelope`) but those within three
 sigmas of it: a noisy face is a layer whose outermost points are noise, not matter. A pose whose
 opening would exceed the hand's is dropped.
+
+What was tried and why each dropped candidate was dropped comes back with the poses
+(:class:`~service.planner.types.PoseChecks`): a plan without a pose says whether the surface was
+too steep for the pads, the hand too narrow, the fingers too short, the table in the way, or the
+cloud.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from screwmetric.geometry.se3 import make_transform, transform_points
 from service.planner.contacts import contacts_and_slopes
 from service.planner.faces import FacePlan
 from service.planner.gripper import Gripper, box_corners, hand_boxes
-from service.planner.types import GraspPose, PlanOptions
+from service.planner.types import POSE_REJECTIONS, GraspPose, PlanOptions, PoseChecks
 
 Array = NDArray[np.float64]
 
@@ -46,7 +51,10 @@ TCP_ROTATIONS = {face: _tcp_rotation(direction) for face, direction in APPROACHE
 
 
 class _Candidates(NamedTuple):
-    """Grasp centres to try, one row each (face pair ``k``, centre in that pair's {O})."""
+    """Grasp centres to try, one row each (face pair ``k``, centre in that pair's {O}).
+
+    ``tried``: the centres before the slope test (:attr:`~service.planner.types.PoseChecks.centres`).
+    """
 
     score: Array  # (n,)
     priority: Array  # (n,) the order tried in: the exact re-rank's, else the score
@@ -55,6 +63,7 @@ class _Candidates(NamedTuple):
     centre: Array  # (n, 3); y mid-way between the measured contacts
     contacts: Array  # (n, 2, 3) in {O}
     width: Array  # (n,) distance between the contacts
+    tried: int
 
 
 def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise: float | None) -> _Candidates:
@@ -67,6 +76,7 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
     """
     rng = np.random.default_rng(opts.seed) if opts.heuristic == "random" else None
     parts = []
+    tried = 0
     for k, fp in enumerate(face_plans):
         if rng is None:  # "cells": argwhere lists each cell once
             cells = np.argwhere(fp.occupied & (fp.scores >= cut))
@@ -77,6 +87,7 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
             picked = rng.permutation(np.flatnonzero(scores >= cut))[: 4 * opts.max_poses]
             cells, xz = fp.point_cells[picked], fp.local[picked][:, [0, 2]]
             unique, inverse = np.unique(cells, axis=0, return_inverse=True)
+        tried += cells.shape[0]
         if cells.shape[0] == 0:
             continue
         # One measurement of the cells and their neighbours: the contacts, and whether the surface
@@ -100,11 +111,11 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
     if not parts:
         empty = np.zeros(0)
         return _Candidates(
-            empty, empty, empty, np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 2, 3)), empty
+            empty, empty, empty, np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 2, 3)), empty, tried
         )
     score, priority, eta, k_of, centre, contacts = (np.concatenate(column) for column in zip(*parts, strict=True))
     return _Candidates(
-        score, priority, eta, k_of.astype(np.int64), centre, contacts, contacts[:, 1, 1] - contacts[:, 0, 1]
+        score, priority, eta, k_of.astype(np.int64), centre, contacts, contacts[:, 1, 1] - contacts[:, 0, 1], tried
     )
 
 
@@ -148,18 +159,23 @@ _DEPTH_AXIS = np.array([2, 0, 0])
 _DEPTH_SIGN = np.array([1.0, 1.0, -1.0])
 
 
-def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise: float | None) -> list[GraspPose]:
-    """Ranked poses of the cells scoring at least ``cut`` (module docstring).
+def rank_poses(
+    face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise: float | None
+) -> tuple[list[GraspPose], PoseChecks]:
+    """Ranked poses of the cells scoring at least ``cut`` (module docstring), and what was checked.
 
     Args:
         face_plans: The scored face pairs.
         cut: Region threshold (``threshold`` x the best occupied cell's score).
         opts: Plan options (gripper, margins, ``max_poses``, heuristic).
         noise: The depth noise the box fit measured, metres (for the contacts), or ``None``.
+
+    Returns:
+        The poses, best first, and the checks' counts (why an empty list is empty).
     """
     cand = _grasp_centres(face_plans, cut, opts, noise)
     if cand.score.shape[0] == 0:
-        return []
+        return [], PoseChecks(cand.tried, cand.tried, 0, 0, 0, 0, 0, 0, 0)
     sigma = 0.0 if noise is None else float(noise)
     gripper = opts.gripper
     faces = list(APPROACHES)
@@ -168,7 +184,8 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
     near = np.where(k_of == k_of[best], np.linalg.norm(centre - centre[best], axis=1), np.inf)
     # Every (centre, approach) candidate, checked at once: opening, reach, support plane, collisions.
     n_c, n_a = score.shape[0], len(faces)
-    ok = np.zeros((n_c, n_a), dtype=bool)
+    # 0: feasible; else 1 + the index in POSE_REJECTIONS of the first check failed
+    rejected = np.zeros((n_c, n_a), dtype=np.int64)
     openings = np.zeros((n_c, n_a))
     bounds = np.stack([_hand_bounds(gripper)[face] for face in faces])  # (approach, box, lo/hi, 3)
     for k, fp in enumerate(face_plans):
@@ -200,7 +217,9 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
             hits = hits + scene.count_in_boxes(lo, hi)
         free = hits.reshape(rows.size, n_a, 3).sum(axis=2) == 0
         fits = wanted <= gripper.max_opening + 1e-12
-        ok[rows] = (depth <= gripper.finger_depth) & above & free & fits
+        rejected[rows] = np.select([~fits, ~(depth <= gripper.finger_depth), ~above, ~free], [1, 2, 3, 4], 0)
+    ok = rejected == 0
+    counts = np.bincount(rejected.reshape(-1), minlength=1 + len(POSE_REJECTIONS))
     # Rank: priority (the exact re-rank's, else the cell score), cell score, then approach from
     # above, then nearness to the best cell.
     # (a stable sort of the feasible pairs in (centre, approach) order: ties keep that order)
@@ -232,4 +251,14 @@ def rank_poses(face_plans: list[FacePlan], cut: float, opts: PlanOptions, noise:
                 eta=None if np.isnan(cand.eta[i]) else float(cand.eta[i]),
             )
         )
-    return poses
+    n_kept = cand.score.shape[0]
+    rejections = dict(zip(POSE_REJECTIONS, (int(c) for c in counts[1:]), strict=True))
+    checks = PoseChecks(
+        centres=cand.tried,
+        steep=cand.tried - n_kept,
+        candidates=n_kept * n_a,
+        feasible=int(counts[0]),
+        returned=len(poses),
+        **rejections,
+    )
+    return poses, checks

@@ -237,6 +237,47 @@ class GraspPose:
     eta: float | None = None
 
 
+#: The hand checks of :class:`PoseChecks`, in the order a rejected candidate is counted at.
+POSE_REJECTIONS = ("too_wide", "too_deep", "below_support", "collides")
+
+
+@dataclass(frozen=True)
+class PoseChecks:
+    """What the poses step tried, and why the candidates it dropped were dropped.
+
+    A candidate is a grasp centre with one of the three approach faces; a dropped one is counted
+    at the first check it fails, in the order of :data:`POSE_REJECTIONS`, so
+    ``candidates = too_wide + too_deep + below_support + collides + feasible``.
+
+    Attributes:
+        centres: Grasp centres tried: the occupied cells at or above the region's cut
+            (``heuristic="cells"``), or the region points drawn (``"random"``).
+        steep: Of them, those where the measured surface leans past the pads' friction cone
+            (``atan(mu)``) against the jaws: no approach is tried there.
+        candidates: ``(centres - steep) x 3`` centre and approach pairs checked.
+        too_wide: The opening the fingers need past the measured surface exceeds the hand's.
+        too_deep: The fingers do not reach the grasp centre through that face.
+        below_support: The hand would reach below the support plane (the box's bottom).
+        collides: The hand's boxes meet points of the object or of the scene's other objects.
+        feasible: Passed every check.
+        returned: Poses answered, ``min(feasible, max_poses)``.
+    """
+
+    centres: int
+    steep: int
+    candidates: int
+    too_wide: int
+    too_deep: int
+    below_support: int
+    collides: int
+    feasible: int
+    returned: int
+
+    def to_dict(self) -> dict[str, int]:
+        """The counts by name (the wire's ``pose_checks``)."""
+        return {name: int(getattr(self, name)) for name in self.__dataclass_fields__}
+
+
 @dataclass(frozen=True)
 class SegmentPlan:
     """How one segment of a sequence scores the plan's grid.
@@ -272,6 +313,7 @@ class SequenceGrasp:
             grasp (``None`` for the last grasp), shape (4, 4).
         region_cells: Occupied cells in every region of the run.
         poses: Ranked poses, request frame, at ``object_pose``.
+        pose_checks: What the poses step tried for them, and why it dropped the rest.
     """
 
     first: int
@@ -280,6 +322,7 @@ class SequenceGrasp:
     set_down_pose: Array | None
     region_cells: int
     poses: tuple[GraspPose, ...]
+    pose_checks: PoseChecks
 
 
 @dataclass(frozen=True)
@@ -315,6 +358,8 @@ class PlanResult:
             points conditioning removed.
         cloud: What conditioning kept and removed, and the box estimator.
         poses: Ranked poses.
+        pose_checks: What the poses step tried, and why it dropped the rest (an empty ``poses``
+            says why here).
         gripper: The gripper used.
         scorer: ``network`` or ``socp``.
         scorer_reason: Why the plan was scored by the exact SOCP although the network was asked
@@ -335,6 +380,7 @@ class PlanResult:
     point_scores: Array
     cloud: CloudReport
     poses: tuple[GraspPose, ...]
+    pose_checks: PoseChecks
     gripper: Gripper
     scorer: str
     scorer_reason: str | None

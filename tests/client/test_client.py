@@ -18,6 +18,7 @@ from screwgrasp_client import (
     GraspServiceError,
     GrpcGraspClient,
     PayloadTooLargeError,
+    PoseChecks,
     ServiceUnavailableError,
     TransportError,
 )
@@ -26,6 +27,8 @@ from screwgrasp_client.types import PlanResult, Pose, SupportPlane
 from screwmetric.geometry import load_cloud
 from screwmetric.geometry.pivot import pivot_task
 from screwmetric.geometry.synthetic import box_scene
+from service.planner.pipeline import plan
+from service.planner.types import PlanOptions
 from service.schemas import PlanResponse, PoseOut
 
 CLIENT_DIR = Path(__file__).resolve().parents[2] / "client" / "screwgrasp_client"
@@ -498,3 +501,22 @@ def test_a_contact_model_travels_on_every_transport(server):
     for r in results[1:]:
         for a, b in zip(results[0].poses, r.poses, strict=True):
             np.testing.assert_allclose(a.matrix, b.matrix, atol=1e-6)
+
+
+def test_every_transport_says_why_a_plan_has_no_pose(server):
+    # A 74 mm box needs 84 mm of the Panda's 80 mm (5 mm clearance each side): no pose, and the
+    # answer says every candidate was too wide, as the in-process plan counts them.
+    scene = box_scene(extents=(0.2, 0.074, 0.12), n=3000, seed=2)
+    points = scene.points.astype(np.float32)
+    args = dict(
+        screw_axis=scene.screw.l, screw_point=scene.edge_mid, env_contacts=[(e.point, e.normal) for e in scene.env]
+    )
+    with GraspClient(server.url) as binary, GraspClient(server.url, encoding="json") as as_json:
+        results = [binary.plan(points, **args), as_json.plan(points, **args)]
+    with GrpcGraspClient(server.grpc) as grpc_client:
+        results.append(grpc_client.plan(points, **args))
+    expected = plan(points.astype(np.float64), scene.screw, PlanOptions(env_contacts=scene.env)).pose_checks
+    assert expected.candidates > 0 and expected.too_wide == expected.candidates
+    for result in results:
+        assert result.poses == []
+        assert result.pose_checks == PoseChecks(**expected.to_dict())

@@ -12,6 +12,7 @@ from models.names import DEFAULT_MODEL
 from screwgrasp.cli import app
 from screwmetric.geometry import load_cloud
 from screwmetric.geometry.pivot import pivot_task
+from screwmetric.geometry.synthetic import box_scene
 from service.schemas import PlanResponse
 
 runner = CliRunner()
@@ -311,3 +312,18 @@ def test_gripper_commands_list_the_hands_and_import_graspgens_yaml(tmp_path):
     assert hand["palm_height"] + hand["finger_depth"] == pytest.approx(0.130324)
     bad = runner.invoke(app, ["gripper", "from-graspgen", str(yaml_file), "--base", "schunk"])
     assert bad.exit_code == 2 and json.loads(bad.stdout)["error"]["field"] == "base"
+
+
+def test_plan_says_why_it_has_no_pose(tmp_path):
+    # A 74 mm box: the Panda's 80 mm opening less its 5 mm clearance each side leaves no pose.
+    scene = box_scene(extents=(0.2, 0.074, 0.12), n=3000, seed=2)
+    path = tmp_path / "wide.npy"
+    np.save(path, scene.points)
+    screw = ["--screw-axis", *map(str, scene.screw.l), "--screw-point", *map(str, scene.edge_mid), "--model", MODEL]
+    body = json.loads(runner.invoke(app, ["plan", str(path), *screw, "--json"]).stdout)
+    checks = body["pose_checks"]
+    assert body["poses"] == [] and checks["too_wide"] == checks["candidates"] == 3 * checks["centres"] > 0
+    human = runner.invoke(app, ["plan", str(path), *screw])
+    assert human.exit_code == 0, human.output
+    n = checks["candidates"]
+    assert f"poses: 0 of 0 feasible ({n} tried: {n} too wide for the hand)" in human.stdout

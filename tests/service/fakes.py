@@ -8,7 +8,7 @@ from screwmetric.geometry.conditioning import CloudReport
 from screwmetric.geometry.obb import OrientedBox
 from screwmetric.geometry.segmentation import SupportPlane
 from service.planner.gripper import PANDA
-from service.planner.types import ContactFaces, GraspPose, GridCell, GridCells, PlanResult
+from service.planner.types import ContactFaces, GraspPose, GridCell, GridCells, PlanResult, PoseChecks
 
 #: A scene crop's report: outliers, a support plane and another cluster removed.
 SCENE_REPORT = CloudReport(
@@ -67,6 +67,17 @@ def plan_result(cloud: CloudReport = SCENE_REPORT) -> PlanResult:
                 approach_face="+z",
                 faces=0,
             ),
+        ),
+        pose_checks=PoseChecks(
+            centres=1,
+            steep=0,
+            candidates=3,
+            too_wide=0,
+            too_deep=1,
+            below_support=0,
+            collides=1,
+            feasible=1,
+            returned=1,
         ),
         gripper=PANDA,
         scorer="network",
