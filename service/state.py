@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import threading
 import time
 from collections.abc import Callable
@@ -14,6 +15,24 @@ from models.registry import load_model
 from screwmetric.errors import NotReadyError
 from service.admission import DEFAULT_PLAN_CONCURRENCY, PlanSlots
 from service.planner.scoring import NetworkScorer
+
+
+def freeze_heap() -> int:
+    """Put every object alive now in the garbage collector's permanent generation (``gc.freeze``).
+
+    After start-up (the imports, the network, the warm-up) a process holds about 370,000
+    long-lived objects, and each full collection walks them all: 165-190 ms on this project's
+    2-core host, falling on whichever plan is running when the collector's counters decide. Frozen,
+    they are never walked again (nor freed: they live as long as the process); collections see only
+    what requests create, which the planner frees as it goes. Python's docs suggest the same for a
+    server's start-up heap.
+
+    Returns:
+        The number of objects frozen.
+    """
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
 
 
 @dataclass
@@ -51,7 +70,8 @@ class ServiceState:
         """Load ``model`` (checksum verified), warm it and the planner up, then mark the state ready.
 
         The warm-up plans a synthetic scene once (:func:`~service.planner.pipeline.warm_up`): the
-        network's first calls allocate, and the planner's compiled loops are built or loaded.
+        network's first calls allocate, and the planner's compiled loops are built or loaded. Then
+        the start-up heap is frozen (:func:`freeze_heap`).
         """
         import torch
 
@@ -65,6 +85,7 @@ class ServiceState:
             warm_up(scorer)
             self.scorer = scorer
             self.card = {k: v for k, v in loaded.card.items() if k != "curve"}
+            freeze_heap()  # the start-up heap, walked by no collection from now on
             self.ready = True
         for callback in self.on_ready:
             callback()

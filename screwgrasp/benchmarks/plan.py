@@ -16,6 +16,7 @@ from service.planner.pipeline import network_scorer, plan
 from service.planner.types import CloudFilter, PlanOptions
 from service.schemas import INCLUDE_PARTS
 from service.settings import DEFAULT_TORCH_THREADS
+from service.state import freeze_heap
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,9 @@ def run_plan_benchmark(
     The cloud is :func:`~screwmetric.geometry.synthetic.sensor_scene`'s: ``points`` on the seen
     faces with ``noise``, plus ``outliers`` x ``points`` strays. ``rerank``: the plan option
     (``None``: its default). ``threads``: torch's intra-op threads while timing (the service
-    runs with :data:`~service.settings.DEFAULT_TORCH_THREADS`); restored afterwards.
+    runs with :data:`~service.settings.DEFAULT_TORCH_THREADS`); restored afterwards. After five
+    plans the heap is frozen as the service freezes it once ready
+    (:func:`~service.state.freeze_heap`).
     """
     import torch
 
@@ -92,6 +95,7 @@ def run_plan_benchmark(
     try:
         for _ in range(5):
             plan(scene.points, scene.truth.screw, options, scorer=scorer)
+        freeze_heap()  # as the service does once it is ready
         totals, stages = [], []
         for _ in range(runs):
             start = time.perf_counter()
