@@ -2,8 +2,10 @@
 # 32 concurrent clients (the default) for 60 s against `screwgrasp serve` on loopback, driven by locust.
 #   bench/load_test.sh [USERS] [SECONDS] [WORKERS]
 # Writes out/locust_cpu.json: the load generator's share of the cores, and the server's CPU seconds
-# (its processes', Linux /proc) per request. PYTHONPATH=/path/to/other/tree serves another checkout
-# of the code with this venv: a side-by-side run against an earlier commit in a git worktree.
+# (its processes', Linux /proc) per request. To serve another checkout (a side-by-side run against
+# an earlier commit), run that checkout's own copy of this script, with this venv linked into it
+# (ln -s "$PWD/.venv" /path/to/tree/.venv; bash /path/to/tree/bench/load_test.sh): PYTHONPATH alone
+# does not do it, since `python -m` puts the working directory, this checkout, first on sys.path.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 users="${1:-32}"; seconds="${2:-60}"; workers="${3:-2}"
