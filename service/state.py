@@ -20,9 +20,10 @@ from service.planner.scoring import NetworkScorer
 def freeze_heap() -> int:
     """Put every object alive now in the garbage collector's permanent generation (``gc.freeze``).
 
-    After start-up (the imports, the network, the warm-up) a process holds about 370,000
-    long-lived objects, and each full collection walks them all: 165-190 ms on this project's
-    2-core host, falling on whichever plan is running when the collector's counters decide. Frozen,
+    After start-up (the imports, the network, the warm-up) a process holds some 355,000
+    long-lived objects, and each full collection walks them all: 165-230 ms on this project's
+    2-core host (``bench/gc_pause.py``), falling on whichever plan is running when the collector's
+    counters decide. Frozen,
     they are never walked again (nor freed: they live as long as the process); collections see only
     what requests create, which the planner frees as it goes. Python's docs suggest the same for a
     server's start-up heap.
