@@ -7,7 +7,8 @@ numbers``' ``out/numbers/loaded-S``, ``rescore-S``, or an experiment's) and coun
 arm (ours, the centre and top-down baselines, the antipodal sampler's own order and its grasps
 re-ranked by ``score``), over all the directories given: successes; failures of physics (turned
 short, dropped, slipped in the hand: what the metric is about) and of execution (no feasible
-grasp, the way to the pre-grasp, the fingers not both touching). Also, per arm, the totals over
+grasp, the way to the pre-grasp, the fingers not both touching; a plan without any pose is told
+apart, with the surface too steep for the pads where its ``pose_checks`` said so). Also, per arm, the totals over
 the tasks asked, and how many trials the re-ranked order won that the sampler's lost and the
 other way round. JSON on stdout.
 """
@@ -39,7 +40,10 @@ def cause(outcome: dict[str, Any]) -> str:
             return "dropped"
         return "turned short" if "turned" in reason else "slipped"
     if stage == "plan" or "reachable" in reason:
-        return "no feasible grasp"
+        # a plan without a pose says why since 2026-12-21 (its pose_checks, in the reason)
+        if "on a surface too steep" in reason and "0 of 0 feasible" in reason:
+            return "no feasible grasp: no pose, the surface too steep for the pads"
+        return "no feasible grasp: no pose" if reason.startswith("none of the 0 poses") else "no feasible grasp"
     return "the fingers" if stage == "grasp" else "the way to the pre-grasp"
 
 
