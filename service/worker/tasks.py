@@ -18,6 +18,7 @@ from models.names import DEFAULT_MODEL
 from screwmetric.errors import ScrewGraspError
 from service.planner.fge import fge_trial
 from service.planner.pipeline import network_scorer
+from service.state import freeze_heap
 from service.worker.convert import trial_to_domain
 from service.worker.trial import parse_trial
 
@@ -82,6 +83,12 @@ def evaluate_trial(
 
 
 def warm_worker(model: str = DEFAULT_MODEL) -> str:
-    """Load (and checksum) the network on this worker before its first trial; returns the worker's name."""
+    """Load (and checksum) the network on this worker before its first trial; returns the worker's name.
+
+    Then the worker's heap is frozen as the service's is (:func:`~service.state.freeze_heap`): a
+    trial makes thousands of short-lived objects, and the full collections they set off walked
+    the whole start-up heap (docs/fge.md measures what freezing it gains).
+    """
     network_scorer(model)
+    freeze_heap()
     return f"{socket.gethostname()}:{os.getpid()}"
