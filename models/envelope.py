@@ -14,6 +14,8 @@ ones in its data are a pivot's two edge ends on the support.
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -92,9 +94,12 @@ class TrainingEnvelope:
         )
         low, high = np.min(lows, axis=0), np.max(highs, axis=0)
         families = tuple(dict.fromkeys(screw_families))
-        reach = [float(np.linalg.norm(0.5 * high))]  # a point inside the largest box
+        # math.hypot, not np.linalg.norm: the same bits on every numpy (numpy 2.4's norm differs from
+        # earlier ones in the last place, and the cards store the envelope exactly)
+        half = [0.5 * float(v) for v in high]
+        reach = [math.hypot(*half)]  # a point inside the largest box
         if "pour" in families:
-            reach.append(float(np.hypot(np.linalg.norm(0.5 * high[:2]), 0.5 * high[2] + POUR_LIFT)))
+            reach.append(math.hypot(math.hypot(half[0], half[1]), half[2] + POUR_LIFT))
         if "random" in families:
             reach.append(float(np.sqrt(3.0) * RANDOM_POINT_HALF))
         return cls(
