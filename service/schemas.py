@@ -47,7 +47,7 @@ class ScrewIn(WireModel):
 class ScrewSegmentIn(ScrewIn):
     """One segment of a sequence: a screw, the turn about it, and its environment contacts."""
 
-    angle: float = Field(description="Turn about the screw, radians (right-hand rule about its direction).")
+    angle: float = Field(description="Turn about the screw, radians (right-hand rule; negative: the other way).")
     env_contacts: list[EnvContactIn] = Field(
         default_factory=list,
         description="Environment contacts during this segment, request frame, where they are at its start.",

@@ -14,7 +14,14 @@ before segment ``i`` is (right-handed turns, :func:`~screwmetric.geometry.screw.
   network's training envelope no longer holds and the segment is scored by the exact SOCP
   (:func:`~service.planner.faces.scorer_for` says so);
 * a segment's environment contacts are world points, given where they are at its start, so in
-  the object's start frame they are ``M_i^-1 e``.
+  the object's start frame they are ``M_i^-1 e``;
+* the task moment's direction (DESIGN.md §4's ``eta l``, the net moment along ``l``) is the one
+  the hand must supply at each scored pose (:func:`hand_screw`): the way the segment turns,
+  ``u = sign(theta_i) l_i``, where the loads (gravity, contents, a mechanism) resist the turn or
+  have no moment about its axis (the hand drives it), and ``-u`` where they drive it (the hand
+  brakes it, and ``eta >= 0`` says it can hold the object back). A pour is driven against its
+  contents and its return braked against them, so both ask for the moment about the pour's ``l``;
+  the same pour turned the other way (``-theta``) asks for it about ``-l``.
 
 Each segment scores the plan's grid as a plan does (:func:`~service.planner.exact.scored_plans`).
 A segment that turns gravity in {O} (its axis not vertical) is scored **along its turn**, not only
@@ -139,6 +146,7 @@ def segment_in_object(
 
     Returns:
         ``(screw, env_points, env_normals, params)`` in {O}: shapes (E, 3) for the contacts;
+        ``screw`` directed as the moment the hand must supply there (:func:`hand_screw`);
         ``params`` is ``start`` with gravity turned by ``M_i`` (module docstring), or ``None``
         where the segment's gravity is the start's (a turn about the vertical).
     """
@@ -148,7 +156,36 @@ def segment_in_object(
     params = None
     if np.max(np.abs(gravity - np.asarray(start.gravity))) > GRAVITY_TOLERANCE:
         params = start.with_updates(gravity=tuple(float(v) for v in gravity))
-    return transform_screw(to_object, segment.screw), env_p, env_n, params
+    used = start if params is None else params
+    return hand_screw(transform_screw(to_object, segment.screw), segment.angle, used), env_p, env_n, params
+
+
+#: Loads' moment about a turn's axis within this of zero (N m) drive it neither way.
+MOMENT_TOLERANCE = 1e-9
+
+
+def reverse(screw: Screw) -> Screw:
+    """The same line directed the other way: ``(-l, -m)``."""
+    return Screw(-np.asarray(screw.l), -np.asarray(screw.m))
+
+
+def hand_screw(screw: Screw, angle: float, params: MetricParams) -> Screw:
+    """``screw`` (in {O}) directed as the moment the hand must supply for a turn of ``angle`` (module docstring).
+
+    ``u = sign(angle) l`` (``l`` for a zero angle) is the way the object turns. The loads' moment
+    about the axis along ``u`` is ``tau_u = tau_O . u + m_u . F`` (``tau_O``, ``F``:
+    :attr:`~screwmetric.socp.problem.MetricParams.load_moment` and ``load_force``, about {O}'s
+    origin; ``(tau_O - q x F) . u`` for any ``q`` on the line, with ``q x u = m_u``). Where
+    ``tau_u > 0`` the loads drive the turn and the hand brakes it: the screw is ``-u``; else ``u``.
+
+    Args:
+        screw: The segment's screw in {O}, as given.
+        angle: The segment's turn about it, radians (right-handed about ``screw.l``).
+        params: The SOCP parameters at the pose scored (its gravity, mass, centre of mass, load).
+    """
+    u = screw if angle >= 0.0 else reverse(screw)
+    tau_u = float(params.load_moment @ np.asarray(u.l) + np.asarray(u.m) @ params.load_force)
+    return reverse(u) if tau_u > MOMENT_TOLERANCE else u
 
 
 def segment_setup(setup: PlanSetup, segment: ScrewSegment, motion: Array, opts: PlanOptions) -> PlanSetup:

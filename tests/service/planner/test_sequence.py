@@ -25,7 +25,7 @@ from screwmetric.socp import solve_reference
 from screwmetric.socp.problem import MetricParams, make_instance
 from service.planner.faces import prepare
 from service.planner.pipeline import plan, plan_sequence
-from service.planner.sequence import grasp_runs, segment_motions, segment_setup, turn_motions
+from service.planner.sequence import grasp_runs, hand_screw, segment_motions, segment_setup, turn_motions
 from service.planner.task import ScrewSegment, TaskLoad
 from service.planner.types import PlanOptions
 
@@ -240,8 +240,11 @@ def test_a_turn_is_sampled_every_thirty_degrees_and_at_its_end():
     assert [a for a, _ in turn_motions(spin, np.eye(4), up)] == [0.0]
 
 
-def _least_eta(pose, result, pour, com, mass, thetas):
-    """The cvxpy reference at ``pose``'s contacts in its pair's {O}, gravity turned by hand at each angle."""
+def _least_eta(pose, result, pour, com, mass, thetas, direction=None):
+    """The cvxpy reference at ``pose``'s contacts in its pair's {O}, gravity turned by hand at each angle.
+
+    ``direction``: the task direction in the request frame (default ``pour.l``).
+    """
     to_o = invert(result.contact_faces[pose.faces].frame.transform())
     rot = to_o[:3, :3]
     local = transform_points(to_o, pose.contacts)
@@ -255,7 +258,8 @@ def _least_eta(pose, result, pour, com, mass, thetas):
             gravity=tuple(rot @ turned.T @ np.array([0.0, 0.0, -9.81])),  # R_O^T R^T g
             com=tuple(transform_points(to_o, np.asarray([com]))[0]),
         )
-        result_k = solve_reference(make_instance(local[0], n[0], local[1], n[1], rot @ pour.l), params)
+        task = rot @ np.asarray(pour.l if direction is None else direction)
+        result_k = solve_reference(make_instance(local[0], n[0], local[1], n[1], task), params)
         etas.append(result_k.eta if result_k.eta is not None else -np.inf)
     return min(etas)
 
@@ -286,3 +290,60 @@ def test_a_heavy_pour_is_planned_for_the_hardest_point_of_its_turn(scorer):
     assert first.eta == pytest.approx(least, abs=2e-4)
     assert least > 0.0
     assert _least_eta(start_only.poses[0], start_only, pour, com, 1.2, thetas) < 0.0
+
+
+def test_a_turn_the_other_way_asks_the_grasp_for_the_moment_the_other_way(scorer):
+    """The heavy pour above, poured the other way: -90 degrees about the same screw.
+
+    The object turns about ``-l``, so the SOCP's task direction is ``-l`` (DESIGN.md §4's
+    ``eta l``, ``l`` the way the grasp turns it): the segment plans as +90 degrees about
+    ``(-l, -m)``, the same motion written the other way, pose for pose; its first pose's eta is
+    the reference's least over the turn with the task moment along ``-l`` and gravity turned by
+    hand, and it holds the pour (> 0). Scored along ``+l`` (as before this test), the plan's
+    first pose held a pour the other way and could not hold this one (eta -0.27 N m along ``-l``).
+    """
+    ext = (0.10, 0.05, 0.25)
+    scene = sensor_scene(extents=ext, n=4000, noise=0.001)
+    centre = scene.truth.center
+    pour = screw_from_axis_point(scene.truth.rotation[:, 0], centre + np.array([0.0, 0.0, ext[2] / 2 + 0.02]))
+    back = screw_from_axis_point(-scene.truth.rotation[:, 0], centre + np.array([0.0, 0.0, ext[2] / 2 + 0.02]))
+    com = centre + np.array([0.0, 0.0, 0.08])
+    opts = PlanOptions(load=TaskLoad(mass=1.2, com=tuple(com)))
+    other_way = plan_sequence(scene.points, [ScrewSegment(pour, -np.pi / 2)], opts, scorer=scorer)
+    written_back = plan_sequence(scene.points, [ScrewSegment(back, np.pi / 2)], opts, scorer=scorer)
+    assert other_way.poses and len(other_way.poses) == len(written_back.poses)
+    for a, b in zip(other_way.poses, written_back.poses, strict=True):
+        np.testing.assert_array_equal(a.matrix, b.matrix)
+        assert a.eta == b.eta
+    thetas = np.radians([0, -30, -60, -90])
+    first = other_way.poses[0]
+    least = _least_eta(first, other_way, pour, com, 1.2, thetas, direction=-np.asarray(pour.l))
+    assert first.eta == pytest.approx(least, abs=2e-4)
+    assert least > 0.0
+    # the oracle tells the two directions apart at this grasp: the moment along +l is not the one asked
+    assert abs(_least_eta(first, other_way, pour, com, 1.2, thetas) - least) > 0.05
+
+
+def test_the_hand_drives_a_turn_its_loads_resist_and_brakes_one_they_drive():
+    """Worked by hand: 1 kg at {O}'s origin, gravity -z, a turn about x through (0, 0.1, 0).
+
+    Gravity's moment about that axis is ``(c - q) x M g = (0, -0.1, 0) x (0, 0, -9.81) =
+    (0.981, 0, 0)`` N m: it turns the object about +x by itself. Turned +theta about +x, the hand
+    brakes (its moment along -x); turned -theta, the hand drives against it (again along -x). With
+    the axis through (0, 0, 0.1), straight above the centre of mass, gravity has no moment about
+    it and the hand's moment is the way the object turns.
+    """
+    params = MetricParams(mass=1.0)
+    beside = screw_from_axis_point([1, 0, 0], [0, 0.1, 0])
+    above = screw_from_axis_point([1, 0, 0], [0, 0, 0.1])
+    for angle in (0.5, -0.5):
+        np.testing.assert_allclose(hand_screw(beside, angle, params).l, [-1, 0, 0])
+        np.testing.assert_allclose(hand_screw(beside, angle, params).m, -np.asarray(beside.m))
+    np.testing.assert_allclose(hand_screw(above, 0.5, params).l, [1, 0, 0])
+    np.testing.assert_allclose(hand_screw(above, -0.5, params).l, [-1, 0, 0])
+    np.testing.assert_allclose(hand_screw(above, 0.0, params).l, [1, 0, 0])
+    # a load torque that resists a turn about the vertical (a stiff cap): the hand drives it either way
+    vertical = screw_from_axis_point([0, 0, 1], [0, 0, 0])
+    for angle in (1.0, -1.0):
+        cap = MetricParams(mass=1.0, external_torque=(0.0, 0.0, -np.sign(angle) * 0.5))
+        np.testing.assert_allclose(hand_screw(vertical, angle, cap).l, [0, 0, np.sign(angle)])
