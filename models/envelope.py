@@ -15,7 +15,6 @@ ones in its data are a pivot's two edge ends on the support.
 from __future__ import annotations
 
 import math
-
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
