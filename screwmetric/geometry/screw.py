@@ -57,6 +57,10 @@ class Screw(NamedTuple):
         """Return the point of the line closest to the origin, ``l x m``, shape (3,)."""
         return closest_point_to_origin(self)
 
+    def reversed(self) -> Screw:
+        """The same line directed the other way, ``(-l, -m)``: ``exp([S] theta) = exp([-S] (-theta))``."""
+        return Screw(-np.asarray(self.l), -np.asarray(self.m))
+
 
 def _as_vector3(value: ArrayLike, field: str) -> Vector:
     try:

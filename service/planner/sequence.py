@@ -164,11 +164,6 @@ def segment_in_object(
 MOMENT_TOLERANCE = 1e-9
 
 
-def reverse(screw: Screw) -> Screw:
-    """The same line directed the other way: ``(-l, -m)``."""
-    return Screw(-np.asarray(screw.l), -np.asarray(screw.m))
-
-
 def hand_screw(screw: Screw, angle: float, params: MetricParams) -> Screw:
     """``screw`` (in {O}) directed as the moment the hand must supply for a turn of ``angle`` (module docstring).
 
@@ -183,9 +178,9 @@ def hand_screw(screw: Screw, angle: float, params: MetricParams) -> Screw:
         angle: The segment's turn about it, radians (right-handed about ``screw.l``).
         params: The SOCP parameters at the pose scored (its gravity, mass, centre of mass, load).
     """
-    u = screw if angle >= 0.0 else reverse(screw)
+    u = screw if angle >= 0.0 else screw.reversed()
     tau_u = float(params.load_moment @ np.asarray(u.l) + np.asarray(u.m) @ params.load_force)
-    return reverse(u) if tau_u > MOMENT_TOLERANCE else u
+    return u.reversed() if tau_u > MOMENT_TOLERANCE else u
 
 
 def segment_setup(setup: PlanSetup, segment: ScrewSegment, motion: Array, opts: PlanOptions) -> PlanSetup:

@@ -6,6 +6,7 @@ from screwmetric.geometry.screw import (
     distance_point_to_screw,
     screw_from_axis_point,
     screw_from_plucker,
+    screw_motion,
     screw_to_axis_point,
     transform_screw,
 )
@@ -89,3 +90,12 @@ def test_transform_screw_worked_example():
 def test_transform_screw_bad_shape():
     with pytest.raises(InvalidTransformError):
         transform_screw(np.eye(3), screw_from_axis_point([0, 0, 1], [0, 0, 0]))
+
+
+def test_a_reversed_screw_is_the_same_line_the_other_way():
+    screw = screw_from_axis_point([0.0, 0.6, 0.8], [0.1, -0.2, 0.3])
+    back = screw.reversed()
+    np.testing.assert_allclose(back.l, [0.0, -0.6, -0.8])
+    np.testing.assert_allclose(back.point(), screw.point(), atol=1e-15)  # the same line
+    # turning -theta about the reversed line is turning +theta about the line
+    np.testing.assert_allclose(screw_motion(back, -0.7), screw_motion(screw, 0.7), atol=1e-12)
