@@ -1,12 +1,19 @@
-"""Whether two checkouts plan the same, bit for bit, on a fixed set of noisy scenes.
+"""Whether two checkouts plan (and re-score) the same, bit for bit, on a fixed set of noisy scenes.
 
 12 scenes (three box sizes, 0.5-2 mm noise, 0-5 % strays, 3,000 and 20,000 points, four seeds and
 view angles), each planned with both heuristics and re-ranks 0 and 8; every pose matrix, width and
-contact, the region, every point's score, the box and the cloud report are kept.
+contact, the region, every point's score, the box and the cloud report are kept. The first four
+scenes also re-score 150 candidate grasps (``bench/score_cost.py``'s, keys ``score_*``) with the
+Panda and the Robotiq 2F-140: every candidate's rank, reason, detail, opening, width, contacts,
+normals and eta.
 
     PYTHONPATH=/tmp/base .venv/bin/python bench/plan_identity.py dump /tmp/base.npz   # the other tree
     .venv/bin/python bench/plan_identity.py dump /tmp/here.npz
     .venv/bin/python bench/plan_identity.py compare /tmp/base.npz /tmp/here.npz     # exit 1 on a difference
+
+``compare --atol X`` lets numbers differ by ``X`` (a change that sums in another order moves the
+last bits of a contact, and the SOCP's eta by far less than its 1e-8 tolerance); names and
+counts must still match exactly.
 """
 
 from __future__ import annotations
@@ -47,11 +54,45 @@ def dump(path: str) -> None:
                 box = result.bounding_box
                 out[f"{key}_box"] = np.concatenate([box.center, box.extents, box.rotation.ravel()])
                 out[f"{key}_cloud"] = np.array([result.cloud.kept, result.cloud.outliers])
+    out.update(_scores())
     np.savez(path, **out)
     print(f"{len(cases)} scenes, {len(out)} arrays -> {path}")
 
 
-def compare(first: str, second: str) -> int:
+def _scores() -> dict[str, np.ndarray]:
+    """Re-score ``bench/score_cost.py``'s candidates on the first four scenes, two hands each."""
+    from score_cost import candidates  # this script's folder is on the path
+
+    from screwmetric.geometry.synthetic import sensor_scene
+    from service.planner.gripper_catalogue import GRIPPERS
+    from service.planner.rescore import score_grasps
+    from service.planner.types import PlanOptions
+
+    out: dict[str, np.ndarray] = {}
+    for index, (extents, noise, strays) in enumerate(SCENES + SCENES[:1]):
+        scene = sensor_scene(
+            extents=extents, n=20000 if index % 2 == 0 else 4000, noise=noise, outliers=strays, seed=index
+        )
+        grasps = candidates(150, seed=index)
+        for hand in ("franka_panda_hand", "robotiq_2f_140"):
+            result = score_grasps(
+                scene.points,
+                scene.truth.screw,
+                grasps,
+                PlanOptions(env_contacts=scene.truth.env, gripper=GRIPPERS[hand]),
+            )
+            found = sorted(result.candidates, key=lambda c: c.index)
+            key = f"score_{index}_{hand}"
+            out[f"{key}_rank"] = np.array([c.rank for c in found])
+            out[f"{key}_reason"] = np.array([c.reason or "" for c in found])
+            out[f"{key}_detail"] = np.array([c.detail or "" for c in found])
+            out[f"{key}_eta"] = np.array([np.nan if c.eta is None else c.eta for c in found])
+            for name in ("opening", "width", "contacts", "normals"):
+                out[f"{key}_{name}"] = np.array([getattr(c, name) for c in found])
+    return out
+
+
+def compare(first: str, second: str, atol: float = 0.0) -> int:
     """Print every array that differs; the number of them."""
     a, b = np.load(first), np.load(second)
     bad = 0
@@ -64,7 +105,7 @@ def compare(first: str, second: str) -> int:
         if x.dtype.kind in "US" or y.dtype.kind in "US":
             same = str(x) == str(y)
         else:
-            same = x.shape == y.shape and bool(np.array_equal(x, y, equal_nan=True))
+            same = x.shape == y.shape and bool(np.allclose(x, y, rtol=0.0, atol=atol, equal_nan=True))
         if not same:
             print(f"differs: {key}")
             bad += 1
@@ -80,11 +121,12 @@ def main() -> None:
     cmp = sub.add_parser("compare")
     cmp.add_argument("first")
     cmp.add_argument("second")
+    cmp.add_argument("--atol", type=float, default=0.0, help="Numbers may differ by this much (default: not at all).")
     args = parser.parse_args()
     if args.command == "dump":
         dump(args.out)
     else:
-        sys.exit(1 if compare(args.first, args.second) else 0)
+        sys.exit(1 if compare(args.first, args.second, args.atol) else 0)
 
 
 if __name__ == "__main__":

@@ -87,26 +87,32 @@ class FaceCloud(NamedTuple):
     noise: float | None = None
 
 
-def outer_layer(outward: Array, band: float) -> tuple[float, NDArray[np.bool_]]:
-    """The outer surface of a group of points and which points make its layer (the rule of the module docstring).
+@compiled
+def outer_surface(ordered: Array, band: float) -> tuple[float, float]:  # pragma: no cover - compiled
+    """The rule of the module docstring on a group's outward distances sorted in ascending order.
 
     The anchor is the :data:`OUTER_FRACTION` point from the outside, the layer the points at least
     as far out as the anchor less ``band``, the surface the layer's median outward distance. The
     cells' compiled kernel (:func:`_layer_surface`) measures the same rule on many groups at once.
 
     Args:
-        outward: How far out each point is along the finger's outward direction, shape (n,),
-            metres, ``n >= 1``.
+        ordered: How far out each point is along the finger's outward direction, ascending,
+            shape (n,), metres, ``n >= 1``.
         band: The layer's depth, metres.
 
     Returns:
-        ``(surface, layer)``: the outward distance of the surface, metres, and the layer's
-        points, shape (n,).
+        ``(surface, floor)``: the outward distance of the surface, metres, and how far out a point
+        must be to lie in the layer.
     """
-    ordered = np.sort(outward)[::-1]  # outermost first
-    anchor = ordered[int(np.floor(OUTER_FRACTION * (ordered.shape[0] - 1)))]
-    layer = outward >= anchor - band
-    return float(np.median(outward[layer])), layer
+    n = ordered.shape[0]
+    floor = ordered[n - 1 - int(np.floor(OUTER_FRACTION * (n - 1)))] - band
+    first = n - 1
+    while first > 0 and ordered[first - 1] >= floor:
+        first -= 1
+    size = n - first
+    middle = first + size // 2
+    surface = ordered[middle] if size % 2 else 0.5 * (ordered[middle - 1] + ordered[middle])
+    return float(surface), float(floor)
 
 
 @compiled

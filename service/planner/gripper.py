@@ -87,27 +87,40 @@ class HandBox(NamedTuple):
     hi: Array
 
 
-def hand_boxes(gripper: Gripper, opening: float) -> list[HandBox]:
-    """The palm and the two fingers as boxes in the TCP frame, fingers ``opening`` apart."""
+def hand_bounds(gripper: Gripper, openings: Array) -> tuple[Array, Array]:
+    """The palm and the two fingers as boxes in the TCP frame, for each of ``openings``.
+
+    Args:
+        gripper: The hand.
+        openings: Distances between the fingers' inner faces, shape (K,), metres.
+
+    Returns:
+        ``(lo, hi)``: the boxes' corners, shape (K, 3, 3) each: box 0 the palm, 1 the left
+        finger (``+y``), 2 the right finger (``-y``); the last axis x, y, z.
+    """
     g = gripper
-    half = 0.5 * opening
-    palm = HandBox(
-        "palm",
-        np.array([-g.palm_width / 2, -g.palm_length / 2, -g.finger_depth - g.palm_height]),
-        np.array([g.palm_width / 2, g.palm_length / 2, -g.finger_depth]),
+    half = 0.5 * np.asarray(openings, dtype=np.float64)
+    k = half.shape[0]
+    lo, hi = np.empty((k, 3, 3)), np.empty((k, 3, 3))
+    lo[:, 0], hi[:, 0] = (
+        (-g.palm_width / 2, -g.palm_length / 2, -g.finger_depth - g.palm_height),
+        (
+            g.palm_width / 2,
+            g.palm_length / 2,
+            -g.finger_depth,
+        ),
     )
-    z_lo, z_hi = -g.finger_depth, g.finger_tip
-    left = HandBox(
-        "finger_left",
-        np.array([-g.finger_width / 2, half, z_lo]),
-        np.array([g.finger_width / 2, half + g.finger_thickness, z_hi]),
-    )
-    right = HandBox(
-        "finger_right",
-        np.array([-g.finger_width / 2, -half - g.finger_thickness, z_lo]),
-        np.array([g.finger_width / 2, -half, z_hi]),
-    )
-    return [palm, left, right]
+    lo[:, 1:, 0], hi[:, 1:, 0] = -g.finger_width / 2, g.finger_width / 2
+    lo[:, 1:, 2], hi[:, 1:, 2] = -g.finger_depth, g.finger_tip
+    lo[:, 1, 1], hi[:, 1, 1] = half, half + g.finger_thickness
+    lo[:, 2, 1], hi[:, 2, 1] = -half - g.finger_thickness, -half
+    return lo, hi
+
+
+def hand_boxes(gripper: Gripper, opening: float) -> list[HandBox]:
+    """The palm and the two fingers as boxes in the TCP frame, fingers ``opening`` apart (:func:`hand_bounds`)."""
+    lo, hi = hand_bounds(gripper, np.array([opening]))
+    return [HandBox(name, lo[0, b], hi[0, b]) for b, name in enumerate(("palm", "finger_left", "finger_right"))]
 
 
 def box_corners(box: HandBox) -> Array:

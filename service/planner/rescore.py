@@ -12,7 +12,7 @@ axis, ``z`` the approach):
    opening, else the hand's largest) and close along ``-+y`` until they meet matter. Each pad
    meets the outer surface of the slab's points between the fingers on its side: for the
    ``+y`` pad the points ranked by ``o = y``, for the ``-y`` pad by ``o = -y``, measured as the
-   plan's contacts are (:func:`~service.planner.contacts.outer_layer`: the 10th percentile from
+   plan's contacts are (:func:`~service.planner.contacts.outer_surface`: the 10th percentile from
    the outside, the median of the layer ``band`` deep below it). The contact is the layer's
    centroid in ``x, z`` on that surface. Fewer than :data:`MIN_POINTS` points between the fingers:
    ``no_contact``.
@@ -204,21 +204,16 @@ def score_grasps(
     starts = (
         np.full(count, g.max_opening) if openings is None else np.minimum(np.asarray(openings, float), g.max_opening)
     )
-    tree = cKDTree(obj.points)
+    tree = cKDTree(obj.points, balanced_tree=False, compact_nodes=False)  # built in half the time, the same neighbours
     stride = max(1, -(-obj.points.shape[0] // HAND_CHECK_POINTS))  # the hand's checks: a plan's sparse cloud
     noise = obj.cloud.noise
     band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
-    closed: list[ClosedFingers] = []
     cloud, sparse = columns(obj.points), columns(obj.points[::stride])
     scene = columns(obj.scene if obj.scene.shape[0] else np.zeros((0, 3)))
-    for k in range(count):
-        c = close_fingers(cloud, sparse, scene, T_request_tcp[k], g, opts, float(starts[k]), noise)
-        if c.reason is None and below_support(T_request_tcp[k], g, c.opening, obj, opts.support_clearance):
-            detail = "the hand reaches below the object's bottom"
-            c = ClosedFingers("below_support", detail, c.opening, c.contacts, c.normals, c.anchors)
-        if not np.isnan(c.contacts).any():
-            c = with_normals(c, T_request_tcp[k], tree, obj.points, band)
-        closed.append(c)
+    closed = close_fingers(cloud, sparse, scene, T_request_tcp, g, opts, starts, noise)
+    low = below_support(T_request_tcp, g, closed.openings, obj, opts.support_clearance)
+    closed = closed.failing(low, "below_support", "the hand reaches below the object's bottom")
+    closed = with_normals(closed, T_request_tcp, tree, obj.points, band)
     clock.lap("contacts")
 
     frame = object_frame(obj.box, obj.up, 0)
@@ -229,13 +224,13 @@ def score_grasps(
     if opts.load is not None:
         start_params = opts.load.in_object(to_object, obj.box.center, start_params)
     samples = _samples_in_object(task, to_object, start_params, opts)
-    ok = np.array([c.reason is None for c in closed], dtype=bool)
+    ok = np.array([r is None for r in closed.reasons], dtype=bool)
     etas = np.full((len(samples), count), np.nan)
     statuses: list[list[str | None]] = [[None] * count for _ in samples]
     if ok.any():
         idx = np.flatnonzero(ok)
-        contacts_o = np.stack([transform_points(to_object, closed[i].contacts) for i in idx])
-        normals_o = np.stack([closed[i].normals @ to_object[:3, :3].T for i in idx])
+        contacts_o = np.stack([transform_points(to_object, closed.contacts[i]) for i in idx])
+        normals_o = np.stack([closed.normals[i] @ to_object[:3, :3].T for i in idx])
         for s, (_, screw, env_p, env_n, params) in enumerate(samples):
             solved = solve_batch(contacts_o, normals_o, screw.l, env_p, env_n, params)
             feasible = solved.feasible
@@ -248,7 +243,7 @@ def score_grasps(
 
 
 def _ranked(
-    closed: list[ClosedFingers],
+    closed: ClosedFingers,
     etas: Array,
     statuses: list[list[str | None]],
     segment_of: list[int],
@@ -261,7 +256,7 @@ def _ranked(
     candidate's eta of a segment is its least over the segment's samples (``None`` where one is
     infeasible).
     """
-    count = len(closed)
+    count = len(closed.reasons)
     rows_of = [np.flatnonzero(np.asarray(segment_of) == s) for s in range(segment_of[-1] + 1)]
     feasible = np.all(np.isfinite(etas), axis=0)
     scores = np.full(count, np.nan)
@@ -270,40 +265,40 @@ def _ranked(
     least = np.where(feasible, np.min(np.where(np.isfinite(etas), etas, np.inf), axis=0), np.nan)
 
     def key(i: int) -> tuple[int, float, float, int]:
-        c = closed[i]
-        if c.reason is not None:
-            return (2 + REASONS.index(c.reason), 0.0, 0.0, i)
+        reason = closed.reasons[i]
+        if reason is not None:
+            return (2 + REASONS.index(reason), 0.0, 0.0, i)
         if feasible[i]:
             return (0, -scores[i], -least[i], i)
         return (1, 0.0, 0.0, i)
 
     out = []
     for rank, i in enumerate(sorted(range(count), key=key)):
-        c = closed[i]
+        reason, contacts = closed.reasons[i], closed.contacts[i]
         matrix = T_request_tcp[i]
         pregrasp = matrix.copy()
         pregrasp[:3, 3] -= opts.pregrasp_distance * matrix[:3, 2]
         segment_statuses = [row[i] for row in statuses]
         status = next((st for st in segment_statuses if st not in (None, "optimal")), segment_statuses[0])
-        width = 0.0 if np.isnan(c.contacts).any() else float((c.contacts[1] - c.contacts[0]) @ matrix[:3, 1])
+        width = 0.0 if np.isnan(contacts).any() else float((contacts[1] - contacts[0]) @ matrix[:3, 1])
         out.append(
             ScoredGrasp(
                 index=i,
                 rank=rank,
-                reason=c.reason,
-                detail=c.detail,
+                reason=reason,
+                detail=closed.details[i],
                 eta=float(least[i]) if feasible[i] else None,
-                status=status if c.reason is None else None,
+                status=status if reason is None else None,
                 score=float(scores[i]) if feasible[i] else None,
                 segment_etas=tuple(
                     float(etas[rows, i].min()) if np.all(np.isfinite(etas[rows, i])) else None for rows in rows_of
                 ),
                 matrix=matrix,
                 pregrasp_matrix=pregrasp,
-                opening=c.opening,
+                opening=float(closed.openings[i]),
                 width=width,
-                contacts=c.contacts,
-                normals=c.normals,
+                contacts=contacts,
+                normals=closed.normals[i],
             )
         )
     return tuple(out)
