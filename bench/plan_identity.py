@@ -1,11 +1,11 @@
 """Whether two checkouts plan (and re-score) the same, bit for bit, on a fixed set of noisy scenes.
 
-12 scenes (three box sizes, 0.5-2 mm noise, 0-5 % strays, 3,000 and 20,000 points, four seeds and
-view angles), each planned with both heuristics and re-ranks 0 and 8; every pose matrix, width and
-contact, the region, every point's score, the box and the cloud report are kept. The first four
-scenes also re-score 150 candidate grasps (``bench/score_cost.py``'s, keys ``score_*``) with the
-Panda and the Robotiq 2F-140: every candidate's rank, reason, detail, opening, width, contacts,
-normals and eta.
+12 scenes (three box sizes, 0.5-2 mm noise, 0-5 % strays within 3 cm and, for the last seed, 10 %
+reaching a metre out; 3,000 and 20,000 points, four seeds and view angles), each planned with both
+heuristics and re-ranks 0 and 8; every pose matrix, width and contact, the region, every point's
+score, the box and the cloud report are kept. The first four scenes also re-score 150 candidate
+grasps (``bench/score_cost.py``'s, keys ``score_*``) with the Panda and the Robotiq 2F-140: every
+candidate's rank, reason, detail, opening, width, contacts, normals and eta.
 
     PYTHONPATH=/tmp/base .venv/bin/python bench/plan_identity.py dump /tmp/base.npz   # the other tree
     .venv/bin/python bench/plan_identity.py dump /tmp/here.npz
@@ -24,6 +24,10 @@ import sys
 import numpy as np
 
 SCENES = [((0.16, 0.06, 0.21), 0.001, 0.02), ((0.05, 0.05, 0.12), 0.0005, 0.0), ((0.2, 0.07, 0.1), 0.002, 0.05)]
+#: How far the strays reach from the box, metres, per seed: the last seed's reach a metre out, as a
+#: depth camera's flying pixels against a far background do (the outlier filter's grid of millions
+#: of voxels, screwmetric/geometry/voxels.py).
+STRAY_REACH = (0.03, 0.03, 0.03, 1.0)
 
 
 def dump(path: str) -> None:
@@ -36,7 +40,15 @@ def dump(path: str) -> None:
     cases = [(extents, noise, strays, seed) for seed in range(4) for extents, noise, strays in SCENES]
     for index, (extents, noise, strays, seed) in enumerate(cases):
         n = 20000 if seed % 2 == 0 else 3000
-        scene = sensor_scene(extents=extents, n=n, noise=noise, outliers=strays, seed=seed, angle=0.3 * seed)
+        scene = sensor_scene(
+            extents=extents,
+            n=n,
+            noise=noise,
+            outliers=max(strays, 0.1 * (STRAY_REACH[seed] > 0.5)),
+            outlier_range=STRAY_REACH[seed],
+            seed=seed,
+            angle=0.3 * seed,
+        )
         for heuristic in ("cells", "random"):
             for rerank in (0, 8):
                 key = f"{index}_{heuristic}_{rerank}"

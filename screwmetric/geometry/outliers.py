@@ -13,8 +13,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.compiled import columns, compiled
+from screwmetric.compiled import compiled
 from screwmetric.geometry.vectors import cross
+from screwmetric.geometry.voxels import neighbourhood_counts, piece_sizes
 
 Array = NDArray[np.float64]
 
@@ -33,81 +34,6 @@ DENSITY_TARGET = 20
 DENSITY_MAX_CELLS = 4_000_000
 #: Points per axis at most in the quantiles that bound the density grid (a fixed stride).
 _RANGE_SAMPLE = 4096
-
-
-@compiled
-def _count_kernel(
-    x: Array, y: Array, z: Array, lower: Array, inv_voxel: float, dims: NDArray[np.int64]
-) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64]]:  # pragma: no cover - compiled
-    """The loops of :func:`_neighbourhood_counts` (its docstring), one pass over the points each."""
-    s0, s1, s2 = dims[0] + 2, dims[1] + 2, dims[2] + 2
-    n = x.shape[0]
-    flat = np.empty(n, np.int64)
-    outside = np.empty(n, np.bool_)
-    ijk = np.empty((n, 3), np.int64)
-    grid = np.zeros(s0 * s1 * s2, np.int32)
-    for k in range(n):
-        i = int(np.floor(min(max((x[k] - lower[0]) * inv_voxel, -1.0), float(dims[0])))) + 1
-        j = int(np.floor(min(max((y[k] - lower[1]) * inv_voxel, -1.0), float(dims[1])))) + 1
-        m = int(np.floor(min(max((z[k] - lower[2]) * inv_voxel, -1.0), float(dims[2])))) + 1
-        ijk[k, 0], ijk[k, 1], ijk[k, 2] = i, j, m
-        flat[k] = (i * s1 + j) * s2 + m
-        out = i == 0 or j == 0 or m == 0 or i == s0 - 1 or j == s1 - 1 or m == s2 - 1
-        outside[k] = out
-        if not out:  # the padding stays empty
-            grid[flat[k]] += 1
-    counts = np.empty(n, np.int64)
-    plane, row = s1 * s2, s2
-    summed = np.full(s0 * s1 * s2, -1, np.int64)  # an inner voxel's 27-voxel sum, once it is known
-    for k in range(n):
-        f = flat[k]
-        if not outside[k]:  # an inner voxel: its 26 neighbours are all in the grid
-            total = summed[f]
-            if total < 0:
-                total = 0
-                for a in (f - plane, f, f + plane):
-                    for b in (a - row, a, a + row):
-                        total += grid[b - 1] + grid[b] + grid[b + 1]
-                summed[f] = total
-            counts[k] = total
-            continue
-        i, j, m = ijk[k, 0], ijk[k, 1], ijk[k, 2]
-        total = 0
-        for a in range(max(i - 1, 0), min(i + 2, s0)):
-            for b in range(max(j - 1, 0), min(j + 2, s1)):
-                for c in range(max(m - 1, 0), min(m + 2, s2)):
-                    total += grid[(a * s1 + b) * s2 + c]
-        counts[k] = total
-    return counts, outside, flat
-
-
-def _neighbourhood_counts(
-    points: Array, lower: Array, span: Array, voxel: float
-) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64], tuple[int, int, int]]:
-    """Points in each point's 3 x 3 x 3 voxel neighbourhood, and which lie outside the grid.
-
-    The grid spans ``[lower, lower + span]`` in voxels of edge ``voxel``, with one layer of
-    padding voxels; a point outside the grid is clipped into the padding, the padding holds no
-    point's count, and those points are flagged. A compiled loop (:mod:`screwmetric.compiled`):
-    one pass bins the points, one sums the 27 voxels of each occupied voxel once (its points
-    share the sum).
-
-    Returns:
-        ``(counts, outside, voxel_index, shape)``: per point its neighbourhood count, whether it
-        is outside, and its voxel's flat index in the grid of ``shape`` (padding included).
-    """
-    dims = np.ceil(span / voxel).astype(np.int64)
-    shape = (int(dims[0]) + 2, int(dims[1]) + 2, int(dims[2]) + 2)
-    x, y, z = columns(points)
-    counts, outside, flat = _count_kernel(
-        x,
-        y,
-        z,
-        np.asarray(lower, dtype=np.float64),
-        1.0 / voxel,
-        dims,
-    )
-    return counts, outside, flat, shape
 
 
 class Density(NamedTuple):
@@ -173,7 +99,7 @@ def neighbourhood_density(points: Array) -> Density:
     result = Density(none, np.zeros(points.shape[0], dtype=bool), 0.0, 0.0, none, (1, 1, 1))
     for voxel in DENSITY_VOXELS:
         voxel = max(voxel, float(np.prod(span) / DENSITY_MAX_CELLS) ** (1.0 / 3.0))
-        counts, outside, index, shape = _neighbourhood_counts(points, lower, span, voxel)
+        counts, outside, index, shape = neighbourhood_counts(points, lower, span, voxel)
         inner = counts[::stride][~outside[::stride]]
         result = Density(counts, outside, voxel, _median(inner), index, shape)
         if result.typical >= DENSITY_TARGET:
@@ -200,74 +126,15 @@ def density_outliers(density: Density) -> NDArray[np.bool_]:
 COMPONENT_FRACTION = 0.1
 
 
-@compiled
-def _piece_sizes(
-    index: NDArray[np.int64], keep: NDArray[np.bool_], s0: int, s1: int, s2: int
-) -> NDArray[np.int64]:  # pragma: no cover - compiled
-    """Per point, the kept points of its 26-connected piece of occupied voxels (0 where not kept).
-
-    A flood fill: from each kept point's voxel not yet in a piece, a stack walks the occupied
-    voxels among each voxel's 26 neighbours (bounds checked only for the grid's padding layer).
-    """
-    size, plane = s0 * s1 * s2, s1 * s2
-    label = np.full(size, -2, np.int64)  # -2: no kept point, -1: not yet in a piece, else the piece
-    for k in range(index.shape[0]):
-        if keep[k]:
-            label[index[k]] = -1
-    offsets = np.empty(26, np.int64)
-    q = 0
-    for di in range(-1, 2):
-        for dj in range(-1, 2):
-            for dc in range(-1, 2):
-                if di != 0 or dj != 0 or dc != 0:
-                    offsets[q] = di * plane + dj * s2 + dc
-                    q += 1
-    stack = np.empty(index.shape[0] + 1, np.int64)
-    pieces = 0
-    for k in range(index.shape[0]):
-        if not keep[k] or label[index[k]] != -1:
-            continue
-        label[index[k]] = pieces
-        stack[0], top = index[k], 1
-        while top > 0:
-            top -= 1
-            f = stack[top]
-            i, rest = f // plane, f % plane
-            j, c = rest // s2, rest % s2
-            inner = 0 < i < s0 - 1 and 0 < j < s1 - 1 and 0 < c < s2 - 1
-            for o in range(26):
-                g = f + offsets[o]
-                if not inner:
-                    if g < 0 or g >= size:
-                        continue
-                    gi, grest = g // plane, g % plane
-                    if abs(gi - i) > 1 or abs(grest // s2 - j) > 1 or abs(grest % s2 - c) > 1:
-                        continue
-                if label[g] == -1:
-                    label[g] = pieces
-                    stack[top] = g
-                    top += 1
-        pieces += 1
-    points = np.zeros(pieces + 1, np.int64)
-    for k in range(index.shape[0]):
-        if keep[k]:
-            points[label[index[k]]] += 1
-    sizes = np.zeros(index.shape[0], np.int64)
-    for k in range(index.shape[0]):
-        if keep[k]:
-            sizes[k] = points[label[index[k]]]
-    return sizes
-
-
 def detached_pieces(density: Density, keep: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """Points of the small pieces of a cloud that is one object.
 
     The voxels of the density test that hold a kept point are split into 26-connected pieces (a
-    compiled flood fill, :mod:`screwmetric.compiled`: three times faster than scipy.ndimage's
-    ``label`` on the voxel block, with the same pieces); a kept point is detached when its piece
-    holds fewer than :data:`COMPONENT_FRACTION` of the largest piece's points. An object's seen
-    surface is one piece (or a few large ones); the density test keeps a tight clump of strays,
-    this does not.
+    compiled flood fill, :func:`~screwmetric.geometry.voxels.piece_sizes`: on a small grid three
+    times faster than scipy.ndimage's ``label`` on the voxel block, with the same pieces); a kept
+    point is detached when its piece holds fewer than :data:`COMPONENT_FRACTION` of the largest
+    piece's points. An object's seen surface is one piece (or a few large ones); the density test
+    keeps a tight clump of strays, this does not.
 
     Args:
         density: The cloud's density test.
@@ -278,7 +145,7 @@ def detached_pieces(density: Density, keep: NDArray[np.bool_]) -> NDArray[np.boo
     """
     if not keep.any():
         return np.zeros(keep.shape[0], dtype=bool)
-    sizes = _piece_sizes(density.voxel_index, keep, *density.grid_shape)
+    sizes = piece_sizes(density.voxel_index, keep, density.grid_shape)
     return np.asarray(keep & (sizes < COMPONENT_FRACTION * sizes.max()))
 
 

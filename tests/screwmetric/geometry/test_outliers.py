@@ -7,27 +7,11 @@ from scipy.ndimage import binary_dilation, label
 from screwmetric.geometry.outliers import (
     COMPONENT_FRACTION,
     _median,
-    _neighbourhood_counts,
     density_outliers,
     detached_pieces,
     neighbourhood_density,
     off_footprint,
 )
-
-
-def test_neighbourhood_counts_are_the_brute_force_counts():
-    rng = np.random.default_rng(5)
-    points = rng.uniform(0.0, 0.05, (600, 3))
-    points[:20] = rng.uniform(-0.03, 0.08, (20, 3))  # some outside the grid: clipped into the padding
-    lower, span, voxel = np.array([0.0, 0.0, 0.0]), np.array([0.05, 0.05, 0.05]), 0.007
-    counts, outside, flat, shape = _neighbourhood_counts(points, lower, span, voxel)
-    dims = np.ceil(span / voxel).astype(int)
-    ijk = np.floor(np.clip((points - lower) / voxel, -1.0, dims)).astype(int) + 1
-    is_out = np.any((ijk == 0) | (ijk == dims + 1), axis=1)
-    np.testing.assert_array_equal(outside, is_out)
-    np.testing.assert_array_equal(flat, np.ravel_multi_index(ijk.T, shape))
-    near = np.all(np.abs(ijk[:, None, :] - ijk[None, :, :]) <= 1, axis=2)  # (N, N): within one voxel
-    np.testing.assert_array_equal(counts, (near & ~is_out[None, :]).sum(axis=1))  # padding holds no count
 
 
 def _clumped_cloud(seed):
