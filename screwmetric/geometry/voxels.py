@@ -207,6 +207,22 @@ def neighbourhood_counts(
 
 
 @compiled
+def _sizes(
+    label: NDArray[np.int64], at: NDArray[np.int64], keep: NDArray[np.bool_], pieces: int
+) -> NDArray[np.int64]:  # pragma: no cover - compiled
+    """Per point, the kept points of its piece ``label[at[k]]`` (0 where not kept)."""
+    points = np.zeros(pieces + 1, np.int64)
+    for k in range(at.shape[0]):
+        if keep[k]:
+            points[label[at[k]]] += 1
+    sizes = np.zeros(at.shape[0], np.int64)
+    for k in range(at.shape[0]):
+        if keep[k]:
+            sizes[k] = points[label[at[k]]]
+    return sizes
+
+
+@compiled
 def _dense_pieces(
     index: NDArray[np.int64], keep: NDArray[np.bool_], s0: int, s1: int, s2: int
 ) -> NDArray[np.int64]:  # pragma: no cover - compiled
@@ -254,15 +270,7 @@ def _dense_pieces(
                     stack[top] = g
                     top += 1
         pieces += 1
-    points = np.zeros(pieces + 1, np.int64)
-    for k in range(index.shape[0]):
-        if keep[k]:
-            points[label[index[k]]] += 1
-    sizes = np.zeros(index.shape[0], np.int64)
-    for k in range(index.shape[0]):
-        if keep[k]:
-            sizes[k] = points[label[index[k]]]
-    return sizes
+    return _sizes(label, index, keep, pieces)
 
 
 @compiled
@@ -290,15 +298,7 @@ def _compact_pieces(
                     stack[top] = g
                     top += 1
         pieces += 1
-    points = np.zeros(pieces + 1, np.int64)
-    for k in range(index.shape[0]):
-        if keep[k]:
-            points[label[slot[k]]] += 1
-    sizes = np.zeros(index.shape[0], np.int64)
-    for k in range(index.shape[0]):
-        if keep[k]:
-            sizes[k] = points[label[slot[k]]]
-    return sizes
+    return _sizes(label, slot, keep, pieces)
 
 
 def piece_sizes(index: NDArray[np.int64], keep: NDArray[np.bool_], shape: tuple[int, int, int]) -> NDArray[np.int64]:
