@@ -82,20 +82,35 @@ def network_scorer(name: str = DEFAULT_MODEL) -> NetworkScorer:
 
 
 def warm_up(scorer: PairScorer | None = None) -> float:
-    """Plan one synthetic box so the planner's compiled loops exist before the first request.
+    """Plan and re-score synthetic boxes so every compiled loop exists before the first request.
 
     numba compiles each kernel (:mod:`screwmetric.compiled`) on its first call, several seconds
     in all on a fresh machine, or loads it from its cache in a fraction of one; either way a
-    request should not wait for it.
+    request should not wait for it. Three calls reach every kernel a plan or a score takes: a box
+    on a table with strays near it (segmentation, the outlier filter's dense voxel grid, the
+    planner's loops), the same box with strays a metre out (the compact voxel grid,
+    :mod:`screwmetric.geometry.voxels`), and a few grasps of it re-scored (the finger closing,
+    :mod:`service.planner.finger_closing`).
 
     Returns:
         Seconds taken.
     """
     from screwmetric.geometry.synthetic import sensor_scene
+    from service.planner.rescore import score_grasps
 
     start = time.perf_counter()
     scene = sensor_scene(extents=(0.16, 0.06, 0.21), n=2000, noise=0.001, outliers=0.02, table=0.3)
     plan(scene.points, scene.truth.screw, PlanOptions(env_contacts=scene.truth.env, segment="auto"), scorer=scorer)
+    far = sensor_scene(extents=(0.16, 0.06, 0.21), n=2000, noise=0.001, outliers=0.1, outlier_range=1.0)
+    options = PlanOptions(env_contacts=far.truth.env)
+    plan(far.points, far.truth.screw, options, scorer=scorer)
+    grasps = np.tile(np.eye(4), (3, 1, 1))  # from above at the top's centre, closing across the box
+    grasps[:, :3, :3] = np.stack(
+        [far.truth.rotation[:, 0], far.truth.rotation[:, 1], -far.truth.rotation[:, 2]], axis=1
+    )
+    grasps[:, :3, 3] = far.truth.center + np.outer([0.0, 0.02, -0.02], far.truth.rotation[:, 0])
+    grasps[:, :3, 3] += (0.5 * far.truth.extents[2] - 0.01) * far.truth.rotation[:, 2]
+    score_grasps(far.points, far.truth.screw, grasps, options)
     return time.perf_counter() - start
 
 
