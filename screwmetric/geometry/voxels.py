@@ -5,14 +5,16 @@ The outlier filter's two counts (:mod:`screwmetric.geometry.outliers`), as compi
 voxels, and a voxel is a flat index ``(i s1 + j) s2 + m`` into its ``s0 x s1 x s2`` cells. Two
 forms of each loop give the same numbers:
 
-* **dense**: an array over every cell of the grid. Fast while the grid is small (a 20,000-point
-  box: 87,000 cells, 0.6 ms).
+* **dense**: an array over every cell of the grid. Fast while the grid is small.
 * **compact**: only the occupied voxels, sorted by flat index, each with the positions of its
   occupied neighbours (a sweep over the sorted keys, one cursor per neighbouring row). A cloud
   whose strays reach a metre out (flying pixels against the background) spans millions of cells
-  at 5 mm and occupies a few thousand: the dense arrays of 4 million cells cost 40 ms to fill and
-  page in on this machine, the compact form 1.3 ms.
+  at 5 mm and occupies a few thousand; the dense arrays of 4 million cells are filled and paged
+  in on every call.
 
+``bench/voxel_forms.py`` times both on the filter's work (density test and pieces, 2026-12-21):
+a compact 20,000-point box (95,400 voxels) dense 3.5-3.7 ms, compact 6.2-6.7 ms; an 8,000-point
+box with strays a metre out (4.2 million voxels) dense 67-75 ms, compact 2.3 ms.
 The dense form runs up to :data:`DENSE_CELLS` cells, the compact one beyond; both are tested
 against brute force (tests/screwmetric/geometry/test_voxels.py).
 """
@@ -53,15 +55,15 @@ def _voxels(
 
 @compiled
 def _occupied(
-    flat: NDArray[np.int64], use: NDArray[np.bool_]
+    flat: NDArray[np.int64], use: NDArray[np.bool_], order: NDArray[np.int64]
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:  # pragma: no cover - compiled
     """The voxels of the points in ``use``: ``(keys, slot, held)``.
 
     ``keys`` the sorted unique flat indices, ``slot`` each point's position among them (-1: not
-    used), ``held`` the points in each.
+    used), ``held`` the points in each. ``order`` sorts ``flat`` (numpy's ``argsort``, four times
+    faster than numba's here; the order among equal keys does not matter).
     """
     n = flat.shape[0]
-    order = np.argsort(flat)
     keys = np.empty(n, np.int64)
     slot = np.full(n, -1, np.int64)
     held = np.zeros(n, np.int64)
@@ -155,11 +157,15 @@ def _dense_counts(
 
 @compiled
 def _compact_counts(
-    ijk: NDArray[np.int64], outside: NDArray[np.bool_], flat: NDArray[np.int64], dims: NDArray[np.int64]
+    ijk: NDArray[np.int64],
+    outside: NDArray[np.bool_],
+    flat: NDArray[np.int64],
+    dims: NDArray[np.int64],
+    order: NDArray[np.int64],
 ) -> NDArray[np.int64]:  # pragma: no cover - compiled
-    """:func:`_dense_counts`' neighbourhood counts on the occupied voxels alone (module docstring)."""
+    """:func:`_dense_counts`' counts on the occupied voxels alone (module docstring; ``order`` sorts ``flat``)."""
     s0, s1, s2 = dims[0] + 2, dims[1] + 2, dims[2] + 2
-    keys, slot, held = _occupied(flat, ~outside)  # the padding holds no point's count
+    keys, slot, held = _occupied(flat, ~outside, order)  # the padding holds no point's count
     start, found = _neighbours(keys, s0, s1, s2)
     summed = np.zeros(keys.shape[0], np.int64)
     for p in range(keys.shape[0]):
@@ -202,8 +208,11 @@ def neighbourhood_counts(
     shape = (int(dims[0]) + 2, int(dims[1]) + 2, int(dims[2]) + 2)
     x, y, z = columns(points)
     ijk, outside, flat = _voxels(x, y, z, np.asarray(lower, dtype=np.float64), 1.0 / voxel, dims)
-    sums = _dense_counts if int(np.prod(shape)) <= DENSE_CELLS else _compact_counts
-    return sums(ijk, outside, flat, dims), outside, flat, shape
+    if int(np.prod(shape)) <= DENSE_CELLS:
+        counts = _dense_counts(ijk, outside, flat, dims)
+    else:
+        counts = _compact_counts(ijk, outside, flat, dims, np.argsort(flat))
+    return counts, outside, flat, shape
 
 
 @compiled
@@ -275,10 +284,10 @@ def _dense_pieces(
 
 @compiled
 def _compact_pieces(
-    index: NDArray[np.int64], keep: NDArray[np.bool_], s0: int, s1: int, s2: int
+    index: NDArray[np.int64], keep: NDArray[np.bool_], s0: int, s1: int, s2: int, order: NDArray[np.int64]
 ) -> NDArray[np.int64]:  # pragma: no cover - compiled
-    """:func:`_dense_pieces` on the voxels that hold a kept point alone (module docstring)."""
-    keys, slot, _ = _occupied(index, keep)
+    """:func:`_dense_pieces` on the voxels holding a kept point alone (module docstring; ``order`` sorts ``index``)."""
+    keys, slot, _ = _occupied(index, keep, order)
     start, found = _neighbours(keys, s0, s1, s2)
     label = np.full(keys.shape[0], -1, np.int64)  # -1: not yet in a piece, else the piece
     stack = np.empty(keys.shape[0] + 1, np.int64)
@@ -312,5 +321,6 @@ def piece_sizes(index: NDArray[np.int64], keep: NDArray[np.bool_], shape: tuple[
     Returns:
         Shape (N,); 0 where not kept.
     """
-    pieces = _dense_pieces if int(np.prod(shape)) <= DENSE_CELLS else _compact_pieces
-    return np.asarray(pieces(index, keep, *shape))
+    if int(np.prod(shape)) <= DENSE_CELLS:
+        return np.asarray(_dense_pieces(index, keep, *shape))
+    return np.asarray(_compact_pieces(index, keep, *shape, np.argsort(index)))
