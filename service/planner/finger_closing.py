@@ -367,4 +367,4 @@ def below_support(
     heights += (T_request_tcp[:, :3, 3] @ up)[:, None, None]
     box = obj.box
     bottom = float(box.center @ obj.up - 0.5 * np.abs(box.rotation.T @ obj.up) @ box.extents)
-    return np.asarray(heights.reshape(heights.shape[0], -1).min(axis=1) < bottom + clearance)
+    return np.asarray(heights.min(axis=(1, 2), initial=np.inf) < bottom + clearance)

@@ -111,6 +111,19 @@ def test_each_reason_a_candidate_cannot_grasp():
     assert [c.reason for c in result.candidates] == [None, "no_contact", "too_wide", "collides", "below_support"]
 
 
+def test_no_candidates_score_to_an_empty_ranking_and_one_scores_as_in_a_batch():
+    assert score_grasps(BOX.points, BOX.truth.screw, np.zeros((0, 4, 4)), PlanOptions()).candidates == ()
+    grasps = np.stack([top_down(dx) for dx in (-0.03, 0.0, 0.03)])
+    batch = score_grasps(BOX.points, BOX.truth.screw, grasps, PlanOptions()).candidates
+    for k in range(3):  # a candidate's answer does not depend on the others in its batch
+        alone = score_grasps(BOX.points, BOX.truth.screw, grasps[k : k + 1], PlanOptions()).candidates[0]
+        mine = next(c for c in batch if c.index == k)
+        assert alone.reason == mine.reason and alone.opening == mine.opening
+        np.testing.assert_array_equal(alone.contacts, mine.contacts)
+        np.testing.assert_allclose(alone.normals, mine.normals, atol=1e-12)
+        assert alone.eta == pytest.approx(mine.eta, abs=1e-9)
+
+
 def test_eta_is_the_reference_socp_at_the_true_contacts_and_ranks_the_candidates():
     """The pivot of the box about its bottom edge: etas match cvxpy's at the true faces, and the order is theirs."""
     dxs = np.array([-0.06, -0.03, 0.0, 0.03, 0.06])
