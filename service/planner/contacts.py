@@ -48,6 +48,11 @@ OUTER_FRACTION = 0.1
 MIN_POINTS = 3
 
 
+def layer_band(noise: float | None) -> float:
+    """How deep a surface's outer layer reaches, metres: ``max(BAND_MIN, BAND_SIGMAS * noise)`` (module docstring)."""
+    return BAND_MIN if noise is None else max(BAND_MIN, BAND_SIGMAS * noise)
+
+
 class CellContacts(NamedTuple):
     """The finger contacts of some cells, in {O}.
 
@@ -219,7 +224,7 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
         return CellContacts(contacts, measured)
     lookup = np.full((xs.shape[0] - 1) * n_z, -1, dtype=np.int64)
     lookup[cells[:, 0] * n_z + cells[:, 1]] = np.arange(m)
-    band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
+    band = layer_band(noise)
     x, y, z = columns(local)
     ci, cj = columns(point_cells)
     surfaces, seen = _side_surfaces(

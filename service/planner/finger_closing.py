@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from screwmetric.compiled import compiled
-from service.planner.contacts import BAND_MIN, BAND_SIGMAS, outer_surface
+from service.planner.contacts import outer_surface
 from service.planner.gripper import Gripper, hand_bounds
 from service.planner.object_cloud import ObjectCloud
 from service.planner.types import PlanOptions
@@ -248,7 +248,7 @@ def close_fingers(
     gripper: Gripper,
     opts: PlanOptions,
     starts: Array,
-    noise: float | None,
+    band: float,
 ) -> ClosedFingers:
     """Close the fingers of every candidate from its opening in ``starts`` (module docstring of rescore, 1 and 3).
 
@@ -260,7 +260,7 @@ def close_fingers(
         gripper: The hand.
         opts: ``fit_margin`` and ``collision_margin``.
         starts: The openings the fingers close from, shape (K,), metres.
-        noise: The cloud's depth noise, metres (widens the contacts' layer), or ``None``.
+        band: The contacts' layer depth, metres (:func:`~service.planner.contacts.layer_band`).
 
     Returns:
         The contacts in the TCP frames (their normals are :func:`with_normals`' to find).
@@ -268,7 +268,6 @@ def close_fingers(
     g = gripper
     count = T_request_tcp.shape[0]
     rots, shifts = _frames(T_request_tcp)
-    band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
     between, contacts, anchors = _close_sides(
         points[0],
         points[1],

@@ -102,14 +102,8 @@ def hand_bounds(gripper: Gripper, openings: Array) -> tuple[Array, Array]:
     half = 0.5 * np.asarray(openings, dtype=np.float64)
     k = half.shape[0]
     lo, hi = np.empty((k, 3, 3)), np.empty((k, 3, 3))
-    lo[:, 0], hi[:, 0] = (
-        (-g.palm_width / 2, -g.palm_length / 2, -g.finger_depth - g.palm_height),
-        (
-            g.palm_width / 2,
-            g.palm_length / 2,
-            -g.finger_depth,
-        ),
-    )
+    lo[:, 0] = (-g.palm_width / 2, -g.palm_length / 2, -g.finger_depth - g.palm_height)
+    hi[:, 0] = (g.palm_width / 2, g.palm_length / 2, -g.finger_depth)
     lo[:, 1:, 0], hi[:, 1:, 0] = -g.finger_width / 2, g.finger_width / 2
     lo[:, 1:, 2], hi[:, 1:, 2] = -g.finger_depth, g.finger_tip
     lo[:, 1, 1], hi[:, 1, 1] = half, half + g.finger_thickness

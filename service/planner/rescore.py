@@ -65,7 +65,7 @@ from screwmetric.geometry.se3 import invert, transform_points
 from screwmetric.socp.fast import solve_batch
 from screwmetric.socp.normalise import min_max
 from screwmetric.socp.problem import MetricParams
-from service.planner.contacts import BAND_MIN, BAND_SIGMAS
+from service.planner.contacts import layer_band
 from service.planner.faces import HAND_CHECK_POINTS, env_in_object
 from service.planner.finger_closing import (
     ClosedFingers,
@@ -206,11 +206,10 @@ def score_grasps(
     )
     tree = cKDTree(obj.points, balanced_tree=False, compact_nodes=False)  # built in half the time, the same neighbours
     stride = max(1, -(-obj.points.shape[0] // HAND_CHECK_POINTS))  # the hand's checks: a plan's sparse cloud
-    noise = obj.cloud.noise
-    band = max(BAND_MIN, BAND_SIGMAS * noise) if noise is not None else BAND_MIN
+    band = layer_band(obj.cloud.noise)
     cloud, sparse = columns(obj.points), columns(obj.points[::stride])
     scene = columns(obj.scene if obj.scene.shape[0] else np.zeros((0, 3)))
-    closed = close_fingers(cloud, sparse, scene, T_request_tcp, g, opts, starts, noise)
+    closed = close_fingers(cloud, sparse, scene, T_request_tcp, g, opts, starts, band)
     low = below_support(T_request_tcp, g, closed.openings, obj, opts.support_clearance)
     closed = closed.failing(low, "below_support", "the hand reaches below the object's bottom")
     closed = with_normals(closed, T_request_tcp, tree, obj.points, band)
@@ -229,8 +228,8 @@ def score_grasps(
     statuses: list[list[str | None]] = [[None] * count for _ in samples]
     if ok.any():
         idx = np.flatnonzero(ok)
-        contacts_o = np.stack([transform_points(to_object, closed.contacts[i]) for i in idx])
-        normals_o = np.stack([closed.normals[i] @ to_object[:3, :3].T for i in idx])
+        contacts_o = transform_points(to_object, closed.contacts[idx].reshape(-1, 3)).reshape(-1, 2, 3)
+        normals_o = closed.normals[idx] @ to_object[:3, :3].T
         for s, (_, screw, env_p, env_n, params) in enumerate(samples):
             solved = solve_batch(contacts_o, normals_o, screw.l, env_p, env_n, params)
             feasible = solved.feasible
