@@ -103,10 +103,12 @@ def principal_thickness(points: Points) -> NDArray[np.float64]:
     Returns:
         Shape (3,), metres: ``max - min`` of the projections on the covariance eigenvectors.
     """
-    sample = points[:: -(-points.shape[0] // _AXES_SAMPLE)]  # a stride of ceil(N / sample)
-    centred = sample - sample.mean(axis=0)
-    _, vecs = np.linalg.eigh(centred.T @ centred)
-    proj = np.ascontiguousarray(vecs[:, ::-1].T) @ sample.T  # (3, n): one contiguous row per axis
+    # (3, n), a stride of ceil(N / sample): one contiguous row per coordinate, since numpy reduces
+    # an (n, 3) array over its rows one row of three at a time (several times slower)
+    sample = np.ascontiguousarray(points[:: -(-points.shape[0] // _AXES_SAMPLE)].T)
+    centred = sample - sample.mean(axis=1, keepdims=True)
+    _, vecs = np.linalg.eigh(centred @ centred.T)
+    proj = vecs[:, ::-1].T @ sample  # (3, n): one contiguous row per axis
     return np.asarray(proj.max(axis=1) - proj.min(axis=1), dtype=np.float64)
 
 

@@ -143,12 +143,15 @@ def solve_batch(
         values = layout.values(c, nrm, tangent_basis(nrm), d, env, mu_arr, p.mu_env, p.e_r)
     b = _rhs(layout.n_env, p)
     solutions = np.full((count, layout.n_cols), np.nan)
+    # Clarabel reads a Python list of floats into A's values about three times faster than a numpy
+    # row (3 against 10 microseconds, of a solve's ~120 here): the rows go over as lists.
+    rows = values.tolist()
     for idx in range(count):
         try:
             if idx == 0:
                 solver = _solver_for(layout, values[0], b)
             else:
-                solver.update(A=values[idx])
+                solver.update(A=rows[idx])
             solution = solver.solve()
         except (ValueError, RuntimeError, TypeError) as exc:  # clarabel raises these on bad data
             raise SolverError(f"clarabel rejected the conic program: {exc}") from exc

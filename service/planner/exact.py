@@ -103,9 +103,13 @@ def rerank(
     top = region[np.argsort(-scores[region], kind="stable")[:k]]
     etas, feasible = np.full(top.shape[0], np.nan), np.zeros(top.shape[0], dtype=bool)
     per_pair = [np.flatnonzero(owner[top] == i) for i in range(len(face_plans))]  # each pair's share of top
-    for fp, mine in zip(face_plans, per_pair, strict=True):
+    for i, (fp, mine) in enumerate(zip(face_plans, per_pair, strict=True)):
         if mine.size:
-            etas[mine], feasible[mine], _ = cell_etas(fp, cells[top[mine]], noise, params)
+            # the pair's region cells measured once, as its poses measure them (FacePlan.measured)
+            in_region = region[owner[region] == i]  # ascending: the pair's argwhere order
+            measured, _ = fp.measured(noise, cells[in_region])
+            contacts = measured.contacts[np.searchsorted(in_region, top[mine])]
+            etas[mine], feasible[mine], _ = cell_etas(fp, cells[top[mine]], noise, params, contacts)
     norm = np.full(top.shape[0], INFEASIBLE_PRIORITY)
     if feasible.any():
         norm[feasible] = RERANKED_PRIORITY + min_max(np.round(etas[feasible], ETA_DIGITS), ETA_TIE)

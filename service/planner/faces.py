@@ -27,7 +27,7 @@ from screwmetric.socp.normalise import min_max
 from screwmetric.socp.problem import MetricParams
 from service.planner.clearance import SurfaceEnvelope
 from service.planner.collision import OccupancyGrid
-from service.planner.contacts import FaceCloud
+from service.planner.contacts import CellContacts, FaceCloud, contacts_and_slopes
 from service.planner.object_cloud import StageClock, object_cloud
 from service.planner.scoring import PairScorer, SocpScorer, envelope_violations
 from service.planner.types import ContactFaces, PlanOptions
@@ -113,6 +113,19 @@ class FacePlan:
         return FaceCloud(
             self.local, self.point_cells, self.grid.xs, self.grid.zs, 0.5 * self.faces.frame.extents, noise
         )
+
+    def measured(self, noise: float | None, cells: NDArray[np.int64]) -> tuple[CellContacts, Array]:
+        """:func:`~service.planner.contacts.contacts_and_slopes` of ``cells`` (M, 2) on this pair's cloud.
+
+        Kept for the same ``noise`` and cells: the exact re-rank and the poses both measure the
+        region's cells (:func:`~service.planner.exact.rerank`, the poses' grasp centres), and one
+        measurement (a pass over the pair's points) serves both.
+        """
+        key = ("measured", noise, cells.tobytes())
+        if key not in self._derived:
+            self._derived[key] = contacts_and_slopes(self.face_cloud(noise), cells)
+        found: tuple[CellContacts, Array] = self._derived[key]
+        return found
 
     def envelope(self) -> SurfaceEnvelope:
         """How far out the cloud reaches on each side over the face (built on first use)."""

@@ -28,8 +28,6 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from screwmetric.geometry.se3 import make_transform, transform_points
-from service.planner.contacts import contacts_and_slopes
 from service.planner.faces import FacePlan
 from service.planner.gripper import Gripper, box_corners, hand_boxes
 from service.planner.types import POSE_REJECTIONS, GraspPose, PlanOptions, PoseChecks
@@ -92,7 +90,7 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
             continue
         # One measurement of the cells and their neighbours: the contacts, and whether the surface
         # stays within the pads' friction cone (antipodal on the measured surface)
-        measured, slopes = contacts_and_slopes(fp.face_cloud(noise), unique)
+        measured, slopes = fp.measured(noise, np.ascontiguousarray(unique, dtype=np.int64))
         inverse = inverse.reshape(-1)
         contacts = measured.contacts[inverse].copy()
         holds = (slopes.max(axis=1) <= opts.params.mu)[inverse]
@@ -157,6 +155,58 @@ _FINGER_SHIFT = np.array([0.0, 1.0, -1.0])
 #: sign of the centre's coordinate in ``half - sign * c``: how deep the TCP sits past that face.
 _DEPTH_AXIS = np.array([2, 0, 0])
 _DEPTH_SIGN = np.array([1.0, 1.0, -1.0])
+
+
+def _poses(
+    face_plans: list[FacePlan],
+    cand: _Candidates,
+    openings: Array,
+    rows: NDArray[np.int64],
+    approaches: NDArray[np.int64],
+    pregrasp_distance: float,
+) -> list[GraspPose]:
+    """The poses of candidates ``rows`` through approaches ``approaches`` (best first), in the request frame.
+
+    ``T_request,TCP = T_request,O [[R_O,TCP(approach), c], [0, 1]]``, all at once; the pre-grasp
+    backs the TCP off along its approach (TCP z) by ``pregrasp_distance`` metres.
+    """
+    n = rows.shape[0]
+    if n == 0:
+        return []
+    to_requests = np.stack([fp.faces.frame.transform() for fp in face_plans])  # T_request,O per pair
+    k_of = cand.k[rows]
+    to_request = to_requests[k_of]  # (n, 4, 4)
+    tcp_in_object = np.tile(np.eye(4), (n, 1, 1))  # T_O,TCP
+    tcp_in_object[:, :3, :3] = _TCP_ROTATION_STACK[approaches]
+    tcp_in_object[:, :3, 3] = cand.centre[rows]
+    matrix = to_request @ tcp_in_object
+    pregrasp = matrix.copy()
+    pregrasp[:, :3, 3] -= pregrasp_distance * matrix[:, :3, 2]
+    # c_request = R c_O + p, per pose: (n, 3, 3) @ (n, 3, 2), back to (n, 2, 3)
+    contacts = np.swapaxes(to_request[:, :3, :3] @ np.swapaxes(cand.contacts[rows], 1, 2), 1, 2)
+    contacts += to_request[:, None, :3, 3]
+    faces = list(APPROACHES)
+    scores, widths, etas = cand.score[rows], openings[rows, approaches], cand.eta[rows]
+    return [
+        GraspPose(
+            rank=r + 1,
+            score=float(scores[r]),
+            matrix=matrix[r],
+            pregrasp_matrix=pregrasp[r],
+            approach=matrix[r, :3, 2].copy(),
+            closing=matrix[r, :3, 1].copy(),
+            width=float(widths[r]),
+            contacts=contacts[r],
+            approach_face=faces[int(approaches[r])],
+            faces=int(k_of[r]),
+            eta=None if np.isnan(etas[r]) else float(etas[r]),
+        )
+        for r in range(n)
+    ]
+
+
+#: :data:`TCP_ROTATIONS` stacked in :data:`APPROACHES`' order, shape (3, 3, 3).
+_TCP_ROTATION_STACK = np.stack([TCP_ROTATIONS[face] for face in APPROACHES])
 
 
 def rank_poses(
@@ -226,31 +276,9 @@ def rank_poses(
     rows_ok, approaches_ok = np.nonzero(ok)
     from_side = np.array([face != "+z" for face in faces])[approaches_ok]
     order = np.lexsort((near[rows_ok], from_side, -score[rows_ok], -cand.priority[rows_ok]))
-    poses: list[GraspPose] = []
-    to_requests = [fp.faces.frame.transform() for fp in face_plans]  # T_request,O per face pair
     picked = order[: opts.max_poses]
-    for i, a in zip(rows_ok[picked].tolist(), approaches_ok[picked].tolist(), strict=True):
-        k, face, c = int(k_of[i]), faces[a], centre[i]
-        to_request = to_requests[k]
-        matrix = to_request @ make_transform(TCP_ROTATIONS[face], c)
-        approach = matrix[:3, 2].copy()
-        pregrasp = matrix.copy()
-        pregrasp[:3, 3] -= opts.pregrasp_distance * approach
-        poses.append(
-            GraspPose(
-                rank=len(poses) + 1,
-                score=float(score[i]),
-                matrix=matrix,
-                pregrasp_matrix=pregrasp,
-                approach=approach,
-                closing=matrix[:3, 1].copy(),
-                width=float(openings[i, a]),
-                contacts=transform_points(to_request, cand.contacts[i]),
-                approach_face=face,
-                faces=k,
-                eta=None if np.isnan(cand.eta[i]) else float(cand.eta[i]),
-            )
-        )
+    rows_picked, approaches_picked = rows_ok[picked], approaches_ok[picked]
+    poses = _poses(face_plans, cand, openings, rows_picked, approaches_picked, opts.pregrasp_distance)
     n_kept = cand.score.shape[0]
     rejections = dict(zip(POSE_REJECTIONS, (int(c) for c in counts[1:]), strict=True))
     checks = PoseChecks(

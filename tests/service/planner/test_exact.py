@@ -165,3 +165,27 @@ def base_params():
     from screwmetric.socp.problem import MetricParams
 
     return MetricParams()
+
+
+def test_the_rerank_and_the_poses_measure_each_pair_once(scorer, monkeypatch):
+    """The re-rank's contacts are the poses' measurement (FacePlan.measured): one pass per face pair.
+
+    That the shared contacts are right is the test above's (each re-ranked pose's eta is the cvxpy
+    reference's at the pose's own contacts); this one fails when the poses measure the cells again.
+    """
+    import service.planner.faces as faces
+
+    calls: list[int] = []  # the pair measured, by its cloud
+    measure = faces.contacts_and_slopes
+
+    def counted(face, cells):
+        calls.append(id(face.local))
+        return measure(face, cells)
+
+    monkeypatch.setattr(faces, "contacts_and_slopes", counted)
+    scene = sensor_scene(BOX, n=8000, noise=0.001, seed=2)
+    opts = PlanOptions(env_contacts=scene.truth.env, rerank=8, max_poses=30)
+    result = plan(scene.points, scene.truth.screw, opts, scorer=scorer)
+    assert any(p.eta is not None for p in result.poses)
+    assert calls
+    assert len(set(calls)) == len(calls)  # no pair measured twice
