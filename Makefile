@@ -16,7 +16,7 @@ help:
 	@echo "make client-check    install the client alone in a fresh venv (no torch/open3d/pybullet/cvxpy)"
 	@echo "make numbers         rerun every measurement the README quotes (docs/numbers.json), then render its figures"
 
-$(STAMP): pyproject.toml constraints.txt scripts/install.sh scripts/gen_proto.sh proto/screwgrasp/v1/planner.proto
+$(STAMP): pyproject.toml constraints.txt scripts/install.sh scripts/gen_proto.sh proto/screwgrasp/v1/planner.proto proto/screwgrasp/v1/wire_codec.py
 	scripts/install.sh $(VENV)
 	@touch $(STAMP)
 

@@ -17,7 +17,7 @@ This file lives once in the repository, in ``proto/screwgrasp/v1/``; the proto b
 
 from __future__ import annotations
 
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 from google.protobuf.descriptor import Descriptor, FieldDescriptor
 from google.protobuf.message import Message
@@ -36,12 +36,40 @@ def _shape(field: FieldDescriptor) -> tuple[int, int] | None:
     return int(shape.rows), int(shape.cols)
 
 
-def _is_map(field: FieldDescriptor) -> bool:
-    return field.type == FieldDescriptor.TYPE_MESSAGE and field.message_type.GetOptions().map_entry
+# What a field is, for the conversion: read once per message type from its descriptor (reading a
+# field's options and types on every conversion took most of a plan response's).
+_MAP_OF_MESSAGES, _MAP, _REPEATED_MESSAGES, _REPEATED, _MESSAGE, _SCALAR = range(6)
 
 
-def _repeated(field: FieldDescriptor) -> bool:
-    return bool(field.is_repeated)
+class _Field(NamedTuple):
+    name: str
+    kind: int
+    shape: tuple[int, int] | None  # a repeated double's (rows, cols), else None
+    has_presence: bool
+    message_type: Descriptor | None  # of a message field, a repeated one, or a map's values
+
+
+_FIELDS: dict[str, tuple[_Field, ...]] = {}
+
+
+def _fields(descriptor: Descriptor) -> tuple[_Field, ...]:
+    """The fields of a message type, in declaration order (built on first use)."""
+    found = _FIELDS.get(descriptor.full_name)
+    if found is None:
+        fields = []
+        for field in descriptor.fields:
+            sub = field.message_type if field.type == FieldDescriptor.TYPE_MESSAGE else None
+            if sub is not None and sub.GetOptions().map_entry:
+                value = sub.fields_by_name["value"]
+                is_message = value.type == FieldDescriptor.TYPE_MESSAGE
+                kind, sub = (_MAP_OF_MESSAGES, value.message_type) if is_message else (_MAP, None)
+            elif field.is_repeated:
+                kind = _REPEATED_MESSAGES if sub is not None else _REPEATED
+            else:
+                kind = _MESSAGE if sub is not None else _SCALAR
+            fields.append(_Field(field.name, kind, _shape(field), bool(field.has_presence), sub))
+        found = _FIELDS[descriptor.full_name] = tuple(fields)
+    return found
 
 
 def message_to_body(message: Message, *, drop_empty: bool = False) -> dict[str, Any]:
@@ -54,30 +82,27 @@ def message_to_body(message: Message, *, drop_empty: bool = False) -> dict[str, 
             without the field).
     """
     body: dict[str, Any] = {}
-    for field in message.DESCRIPTOR.fields:
-        name = field.name
+    for field in _fields(message.DESCRIPTOR):
+        name, kind = field.name, field.kind
         value = getattr(message, name)
-        if _is_map(field):
-            entry = field.message_type.fields_by_name["value"]
-            if entry.type == FieldDescriptor.TYPE_MESSAGE:
-                body[name] = {k: message_to_body(v) for k, v in value.items()}
-            else:
-                body[name] = dict(value)
-        elif _repeated(field):
-            if field.type == FieldDescriptor.TYPE_MESSAGE:
+        if kind == _MAP_OF_MESSAGES:
+            body[name] = {k: message_to_body(v) for k, v in value.items()}
+        elif kind == _MAP:
+            body[name] = dict(value)
+        elif kind in (_REPEATED_MESSAGES, _REPEATED):
+            if kind == _REPEATED_MESSAGES:
                 items: list[Any] = [message_to_body(v, drop_empty=drop_empty) for v in value]
             else:
                 items = list(value)
-                shape = _shape(field)
-                if shape is not None and items:
-                    rows, cols = shape
+                if field.shape is not None and items:
+                    rows, cols = field.shape
                     items = [items[r * cols : (r + 1) * cols] for r in range(rows)]
             if items or not drop_empty:
                 body[name] = items
         elif field.has_presence and not message.HasField(name):
             if not drop_empty:
                 body[name] = None
-        elif field.type == FieldDescriptor.TYPE_MESSAGE:
+        elif kind == _MESSAGE:
             body[name] = message_to_body(value, drop_empty=drop_empty)
         else:
             body[name] = value
@@ -85,33 +110,46 @@ def message_to_body(message: Message, *, drop_empty: bool = False) -> dict[str, 
 
 
 def _fill(message: Message, body: dict[str, Any], descriptor: Descriptor) -> None:
+    by_name = _fields_by_name(descriptor)
     for name, value in body.items():
-        field = descriptor.fields_by_name.get(name)
+        field = by_name.get(name)
         if field is None:
             raise KeyError(f"{descriptor.full_name} has no field {name!r}")
         if value is None:
             continue
         target = getattr(message, name)
-        if _is_map(field):
-            entry = field.message_type.fields_by_name["value"]
+        kind = field.kind
+        if kind == _MAP_OF_MESSAGES:
+            assert field.message_type is not None
             for key, item in value.items():
-                if entry.type == FieldDescriptor.TYPE_MESSAGE:
-                    _fill(target[key], item, entry.message_type)
-                else:
-                    target[key] = item
-        elif _repeated(field):
-            if field.type == FieldDescriptor.TYPE_MESSAGE:
-                for item in value:
-                    _fill(target.add(), item, field.message_type)
-            elif _shape(field) is not None:
-                target.extend(v for row in value for v in row)
-            else:
-                target.extend(value)
-        elif field.type == FieldDescriptor.TYPE_MESSAGE:
+                _fill(target[key], item, field.message_type)
+        elif kind == _MAP:
+            for key, item in value.items():
+                target[key] = item
+        elif kind == _REPEATED_MESSAGES:
+            assert field.message_type is not None
+            for item in value:
+                _fill(target.add(), item, field.message_type)
+        elif kind == _REPEATED and field.shape is not None:
+            target.extend(v for row in value for v in row)
+        elif kind == _REPEATED:
+            target.extend(value)
+        elif kind == _MESSAGE:
+            assert field.message_type is not None
             _fill(target, value, field.message_type)
             target.SetInParent()  # an empty nested object is still set
         else:
             setattr(message, name, value)
+
+
+_BY_NAME: dict[str, dict[str, _Field]] = {}
+
+
+def _fields_by_name(descriptor: Descriptor) -> dict[str, _Field]:
+    found = _BY_NAME.get(descriptor.full_name)
+    if found is None:
+        found = _BY_NAME[descriptor.full_name] = {f.name: f for f in _fields(descriptor)}
+    return found
 
 
 def body_to_message(body: dict[str, Any], message: M) -> M:
