@@ -82,9 +82,11 @@ def face_grid(extents: ArrayLike, pitch: float) -> FaceGrid:
     dx, dy, dz = ext
     xs = np.linspace(-dx / 2, dx / 2, max(2, round(dx / pitch) + 1))
     zs = np.linspace(-dz / 2, dz / 2, max(2, round(dz / pitch) + 1))
-    mesh_x, mesh_z = np.meshgrid(xs, zs, indexing="ij")
-    gx, gz = mesh_x.ravel(), mesh_z.ravel()
-    c1 = np.stack([gx, np.full_like(gx, -dy / 2), gz], axis=1)
-    c2 = np.stack([gx, np.full_like(gx, dy / 2), gz], axis=1)
-    contacts = np.stack([c1, c2], axis=1)
-    return FaceGrid(xs, zs, contacts, np.broadcast_to(CONTACT_NORMALS, contacts.shape).copy())
+    n = xs.shape[0] * zs.shape[0]
+    contacts = np.empty((n, 2, 3))  # row i * nz + j: (xs[i], zs[j]), on the -y then the +y face
+    contacts[:, :, 0] = np.repeat(xs, zs.shape[0])[:, None]
+    contacts[:, 0, 1], contacts[:, 1, 1] = -dy / 2, dy / 2
+    contacts[:, :, 2] = np.tile(zs, xs.shape[0])[:, None]
+    normals = np.empty((n, 2, 3))
+    normals[:] = CONTACT_NORMALS
+    return FaceGrid(xs, zs, contacts, normals)
