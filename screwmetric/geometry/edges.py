@@ -196,26 +196,42 @@ def _extremes(proj: Array) -> tuple[float, float]:
     Each extreme is the :data:`EXTREME_QUANTILE` quantile, or the end of the
     body's density profile (the outermost :data:`ANCHOR_BIN` bin holding :data:`ANCHOR_FRACTION`
     of the points of the bin the lower-quartile point falls in) where that is further in. The
-    lower face is fitted as the upper face of ``-proj``.
+    lower face is fitted as the upper face of ``-proj``. One compiled call
+    (:func:`_extremes_kernel`): as numpy, about forty calls of a few microseconds each.
     """
-    sample = proj[:: max(1, proj.shape[0] // QUANTILE_SAMPLE)]
+    bottom, top = _extremes_kernel(proj, QUANTILE_SAMPLE, EXTREME_QUANTILE, ANCHOR_BIN, ANCHOR_FRACTION)
+    return float(bottom), float(top)
+
+
+@compiled
+def _extremes_kernel(
+    proj: Array, sample_size: int, quantile: float, anchor_bin: float, anchor_fraction: float
+) -> tuple[float, float]:  # pragma: no cover - compiled
+    """:func:`_extremes` on ``proj`` (N,), N >= 1, with its constants as arguments."""
+    sample = proj[:: max(1, proj.shape[0] // sample_size)]
     n = sample.shape[0]
-    k_lo = min(n - 1, int(np.ceil(EXTREME_QUANTILE * (n - 1))))
-    k_hi = max(k_lo, int(np.floor((1.0 - EXTREME_QUANTILE) * (n - 1))))
-    part = np.partition(sample, [k_lo, k_hi])  # the two order statistics, no full sort
-    bottom, top = float(part[k_lo]), float(part[k_hi])
+    k_lo = min(n - 1, int(np.ceil(quantile * (n - 1))))
+    k_hi = max(k_lo, int(np.floor((1.0 - quantile) * (n - 1))))
+    part = np.partition(sample, np.array([k_lo, k_hi]))  # the two order statistics, no full sort
+    bottom, top = part[k_lo], part[k_hi]
     # A tail of strays can hold more than the quantile's share (a thin object's fan of flying
     # pixels): the window is then placed where the body's density ends, not where the tail does.
-    lo, counts = _density_profile(proj, ANCHOR_BIN)
+    lo, counts = _density_profile(proj, anchor_bin)
     ordered = np.sort(counts)
     # the body's level: the count of the bin the lower-quartile point falls in (many sparse tail
     # bins would pull a plain median of the bins down to the tail's level; a seen face's dense
     # layer would lift the median point's bin above the faces that end at the other side)
-    level = float(ordered[int(np.searchsorted(np.cumsum(ordered), 0.25 * ordered.sum()))])
-    dense = np.flatnonzero(counts >= ANCHOR_FRACTION * level)
-    if dense.size:
-        top = min(top, lo + (dense[-1] + 1) * ANCHOR_BIN)
-        bottom = max(bottom, lo + dense[0] * ANCHOR_BIN)
+    cumulative = np.cumsum(ordered)
+    level = float(ordered[np.searchsorted(cumulative, 0.25 * cumulative[-1])])
+    first, last = -1, -1
+    for i in range(counts.shape[0]):
+        if counts[i] >= anchor_fraction * level:
+            if first < 0:
+                first = i
+            last = i
+    if first >= 0:
+        top = min(top, lo + (last + 1) * anchor_bin)
+        bottom = max(bottom, lo + first * anchor_bin)
     return bottom, top
 
 

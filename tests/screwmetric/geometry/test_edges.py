@@ -110,6 +110,40 @@ def test_density_profile_is_numpys_bincount_from_the_lowest_value():
     np.testing.assert_array_equal(counts, np.bincount(((values - values.min()) / ANCHOR_BIN).astype(np.int64)))
 
 
+def numpy_extremes(proj):
+    """The robust extremes written with numpy (the compiled kernel's oracle): quantiles of a strided
+    sample, pulled in to where the density profile of 2 mm bins falls below a quarter of the
+    lower-quartile point's bin."""
+    from screwmetric.geometry.edges import ANCHOR_BIN, ANCHOR_FRACTION, EXTREME_QUANTILE, QUANTILE_SAMPLE
+
+    sample = np.sort(proj[:: max(1, proj.shape[0] // QUANTILE_SAMPLE)])
+    n = sample.shape[0]
+    k_lo = min(n - 1, int(np.ceil(EXTREME_QUANTILE * (n - 1))))
+    k_hi = max(k_lo, int(np.floor((1.0 - EXTREME_QUANTILE) * (n - 1))))
+    bottom, top = float(sample[k_lo]), float(sample[k_hi])
+    counts = np.bincount(((proj - proj.min()) / ANCHOR_BIN).astype(np.int64))
+    ordered = np.sort(counts)
+    level = float(ordered[int(np.searchsorted(np.cumsum(ordered), 0.25 * ordered.sum()))])
+    dense = np.flatnonzero(counts >= ANCHOR_FRACTION * level)
+    top = min(top, proj.min() + (dense[-1] + 1) * ANCHOR_BIN)
+    bottom = max(bottom, proj.min() + dense[0] * ANCHOR_BIN)
+    return bottom, top
+
+
+def test_the_robust_extremes_are_numpys():
+    from screwmetric.geometry.edges import _extremes
+
+    rng = np.random.default_rng(8)
+    for trial in range(200):
+        n = int(rng.integers(1, 25000))
+        proj = rng.normal(0.0, rng.uniform(0.002, 0.08), n)
+        if trial % 2:  # a fan of strays on one side, as a thin object's flying pixels
+            proj = np.concatenate([proj, rng.uniform(0.0, 0.5, int(rng.integers(0, n // 4 + 1)))])
+        if trial % 5 == 0:  # ties
+            proj = np.round(proj, 3)
+        assert _extremes(proj) == numpy_extremes(proj)
+
+
 def test_each_subsets_fit_is_the_least_squares_solution_on_its_columns():
     """The written-out 2 x 2 solves against numpy's lstsq on the design's columns, candidate by candidate."""
     from screwmetric.geometry.edge_profiles import SUBSET_COLUMNS, SUBSETS, design_by_bin, fit_design, solve_subsets

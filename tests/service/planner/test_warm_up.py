@@ -7,6 +7,7 @@ import sys
 #: Kernels called only from other compiled kernels: numba compiles them into their callers, and
 #: their own dispatchers stay empty.
 CALLED_FROM_KERNELS = {
+    "screwmetric.geometry.edges._density_profile",
     "screwmetric.geometry.voxels._occupied",
     "screwmetric.geometry.voxels._neighbours",
     "screwmetric.geometry.voxels._sizes",
