@@ -11,6 +11,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from screwmetric.compiled import compiled
 from screwmetric.errors import DegenerateCloudError, InvalidPointsError, TooFewPointsError
 
 Points = NDArray[np.float64]
@@ -103,13 +104,33 @@ def principal_thickness(points: Points) -> NDArray[np.float64]:
     Returns:
         Shape (3,), metres: ``max - min`` of the projections on the covariance eigenvectors.
     """
-    # (3, n), a stride of ceil(N / sample): one contiguous row per coordinate, since numpy reduces
-    # an (n, 3) array over its rows one row of three at a time (several times slower)
-    sample = np.ascontiguousarray(points[:: -(-points.shape[0] // _AXES_SAMPLE)].T)
-    centred = sample - sample.mean(axis=1, keepdims=True)
-    _, vecs = np.linalg.eigh(centred @ centred.T)
-    proj = vecs[:, ::-1].T @ sample  # (3, n): one contiguous row per axis
-    return np.asarray(proj.max(axis=1) - proj.min(axis=1), dtype=np.float64)
+    return np.asarray(_principal_thickness(points, -(-points.shape[0] // _AXES_SAMPLE)), dtype=np.float64)
+
+
+@compiled
+def _principal_thickness(points: Points, stride: int) -> NDArray[np.float64]:  # pragma: no cover - compiled
+    """:func:`principal_thickness` of every ``stride``-th point, in one call (numpy's form is ~50 calls)."""
+    sample = points[::stride]
+    n = sample.shape[0]
+    mean = np.zeros(3)
+    for k in range(n):
+        for a in range(3):
+            mean[a] += sample[k, a]
+    mean /= n
+    cov = np.zeros((3, 3))
+    for k in range(n):
+        for a in range(3):
+            for b in range(3):
+                cov[a, b] += (sample[k, a] - mean[a]) * (sample[k, b] - mean[b])
+    _, vecs = np.linalg.eigh(cov)  # ascending eigenvalues
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for k in range(n):
+        for axis in range(3):
+            v = vecs[:, 2 - axis]  # the largest first
+            p = sample[k, 0] * v[0] + sample[k, 1] * v[1] + sample[k, 2] * v[2]
+            lo[axis] = min(lo[axis], p)
+            hi[axis] = max(hi[axis], p)
+    return hi - lo
 
 
 def check_spans_volume(points: Points, *, field: str = "points") -> None:

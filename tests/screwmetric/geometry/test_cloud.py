@@ -95,3 +95,21 @@ def test_clouds_are_stored_by_column_and_take_rows_is_indexing(rng):
     for picked, reference in ((take_rows(pts, rows), raw[rows]), (take_rows(pts, mask), raw[mask])):
         assert picked.flags.f_contiguous
         np.testing.assert_array_equal(picked, reference.astype(np.float64))
+
+
+@pytest.mark.parametrize("n_faces", [0, 5000])
+def test_principal_thickness_of_a_turned_box_is_its_sides(rng, n_faces):
+    """A box's corners (and points inside it) span its sides along its own axes, largest first."""
+    from scipy.spatial.transform import Rotation
+
+    from screwmetric.geometry.cloud import principal_thickness
+
+    extents = np.array([0.1, 0.3, 0.02])
+    corners = (np.array([[(i >> b) & 1 for b in range(3)] for i in range(8)]) - 0.5) * extents
+    inside = rng.uniform(-0.5, 0.5, (n_faces, 3)) * extents  # a solid box's points
+    rotation = Rotation.from_euler("xyz", [0.3, -1.1, 2.0]).as_matrix()
+    points = validate_points(np.concatenate([corners, inside]) @ rotation.T + [0.4, -0.2, 0.9])
+    if n_faces == 0:  # every point enters; the covariance's axes are the box's
+        np.testing.assert_allclose(principal_thickness(points), [0.3, 0.1, 0.02], atol=1e-12)
+    else:  # a stride of the points, whose axes the sample tilts a little: the sides to within 10 %
+        np.testing.assert_allclose(principal_thickness(points), [0.3, 0.1, 0.02], rtol=0.1)
