@@ -130,7 +130,8 @@ def _principal_thickness(points: Points, stride: int) -> NDArray[np.float64]:  #
             p = sample[k, 0] * v[0] + sample[k, 1] * v[1] + sample[k, 2] * v[2]
             lo[axis] = min(lo[axis], p)
             hi[axis] = max(hi[axis], p)
-    return hi - lo
+    thickness: NDArray[np.float64] = hi - lo
+    return thickness
 
 
 def check_spans_volume(points: Points, *, field: str = "points") -> None:
