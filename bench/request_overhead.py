@@ -21,6 +21,9 @@ from screwgrasp_client.types import PlanResult
 
 from screwmetric.geometry.synthetic import box_scene
 from service.convert import plan_params_to_domain, plan_result_to_body, single_screw
+from service.grpc.convert import plan_response_to_proto
+from service.grpc.gen.screwgrasp.v1 import planner_pb2 as pb
+from service.grpc.gen.screwgrasp.v1.wire_codec import message_to_body
 from service.http.bodies import parse_plan
 from service.planner.pipeline import network_scorer, plan
 from service.ros import POINTCLOUD2_MEDIA_TYPE, pointcloud2, pointcloud2_cdr
@@ -63,6 +66,7 @@ def main() -> None:
     result = plan(points, screw, plan_options, scorer=scorer)
     body = plan_result_to_body(result, "base")
     encoded = orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY)
+    message = plan_response_to_proto(body).SerializeToString()
     cloud2 = pointcloud2_cdr(pointcloud2(scene.points, "camera", extra_bytes=4))  # x y z and 4 bytes of rgb
     steps = {
         "client_build_request": lambda: build_plan_request(scene.points, "binary", options),
@@ -73,6 +77,8 @@ def main() -> None:
         "response_body": lambda: plan_result_to_body(result, "base"),
         "orjson_encode": lambda: orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY),
         "client_read_response": lambda: PlanResult.from_json(orjson.loads(encoded)),
+        "grpc_response_message": lambda: plan_response_to_proto(body).SerializeToString(),
+        "grpc_client_read_message": lambda: message_to_body(pb.PlanResponse.FromString(message)),
     }
     out = {
         "points": args.points,
