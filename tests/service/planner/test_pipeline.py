@@ -143,6 +143,20 @@ def test_both_face_pairs_are_evaluated_when_both_fit(scorer):
     result = plan(scene.points, scene.screw, PlanOptions(env_contacts=scene.env), scorer=scorer)
     assert len(result.contact_faces) == 2
     assert {c.faces for c in result.grid} == {0, 1}
+    # every cell, pair by pair and ci major, at the middle of its four grid nodes on the jaw plane
+    # (y = 0 of its pair's {O}; nodes spaced evenly from -d/2 to d/2 along x and z)
+    grid = result.grid
+    for k, faces in enumerate(result.contact_faces):
+        nx, nz = faces.grid_shape
+        mine = grid.faces == k
+        np.testing.assert_array_equal(grid.ci[mine], np.arange((nx - 1) * (nz - 1)) // (nz - 1))
+        np.testing.assert_array_equal(grid.cj[mine], np.arange((nx - 1) * (nz - 1)) % (nz - 1))
+        local = transform_points(invert(faces.frame.transform()), grid.center[mine])
+        dx, _, dz = faces.frame.extents
+        np.testing.assert_allclose(local[:, 0], -dx / 2 + (grid.ci[mine] + 0.5) * dx / (nx - 1), atol=1e-12)
+        np.testing.assert_allclose(local[:, 1], 0.0, atol=1e-12)
+        np.testing.assert_allclose(local[:, 2], -dz / 2 + (grid.cj[mine] + 0.5) * dz / (nz - 1), atol=1e-12)
+    assert np.flatnonzero(np.diff(grid.faces)).size == 1  # the first pair's cells, then the second's
 
 
 @pytest.mark.parametrize("name", ["cheezit_cracker_box", "domino_sugar_box"])
