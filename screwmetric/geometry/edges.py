@@ -176,18 +176,41 @@ def _best(search: _Search, w: int, sigma_range: tuple[float, float] | None = Non
     A window with fewer than :data:`MIN_WINDOW_POINTS` points, or no feasible candidate, returns
     its robust extreme with ``sigma`` NaN.
     """
-    score = search.score[w]
-    if sigma_range is not None:
-        allowed = (sigma_range[0] - 1e-12 <= SIGMAS) & (sigma_range[1] + 1e-12 >= SIGMAS)
-        if allowed.any():
-            score = np.where(allowed, score, np.inf)
-    k, i, j = np.unravel_index(int(np.argmin(score)), score.shape)
+    lo, hi = (-np.inf, np.inf) if sigma_range is None else (sigma_range[0] - 1e-12, sigma_range[1] + 1e-12)
+    k, i, j, finite = _best_candidate(search.score[w], SIGMAS, lo, hi)
     top = search.tops[w]
-    if search.sizes[w] < MIN_WINDOW_POINTS or not np.isfinite(score[k, i, j]):
+    if search.sizes[w] < MIN_WINDOW_POINTS or not finite:
         return FaceFit(top, float("nan"), 0.0, 0.0)
     h = fit_design()[0]
     a, b = search.spike[w, k, i, j], search.plateau[w, k, i, j]
     return FaceFit(float(top - WINDOW_IN + h[i]), float(SIGMAS[j]), float(a), float(b))
+
+
+@compiled
+def _best_candidate(
+    score: Array, sigmas: Array, lo: float, hi: float
+) -> tuple[int, int, int, bool]:  # pragma: no cover - compiled
+    """``(subset, offset, sigma, finite)``: the least ``score`` (subsets, offsets, sigmas), in one call.
+
+    Only noise levels within ``[lo, hi]`` compete when any does (else all); the first of equal
+    scores wins, and a NaN wins at once, as ``np.argmin`` over the masked array chooses; ``finite``
+    says whether the winner's score is finite.
+    """
+    allowed = np.empty(sigmas.shape[0], np.bool_)
+    any_allowed = False
+    for j in range(sigmas.shape[0]):
+        allowed[j] = lo <= sigmas[j] and hi >= sigmas[j]
+        any_allowed = any_allowed or allowed[j]
+    best, at = np.inf, (0, 0, 0)
+    for k in range(score.shape[0]):
+        for i in range(score.shape[1]):
+            for j in range(score.shape[2]):
+                v = score[k, i, j] if allowed[j] or not any_allowed else np.inf
+                if np.isnan(v):
+                    return k, i, j, False
+                if v < best:
+                    best, at = v, (k, i, j)
+    return at[0], at[1], at[2], bool(np.isfinite(best))
 
 
 def _extremes(proj: Array) -> tuple[float, float]:

@@ -144,6 +144,29 @@ def test_the_robust_extremes_are_numpys():
         assert _extremes(proj) == numpy_extremes(proj)
 
 
+def test_the_best_candidate_is_numpys_argmin_over_the_allowed_noise_levels():
+    from screwmetric.geometry.edges import SIGMAS, _best_candidate
+
+    rng = np.random.default_rng(9)
+    for trial in range(300):
+        score = rng.normal(size=(6, 5, SIGMAS.shape[0]))
+        if trial % 3 == 0:  # infeasible candidates, ties, and now and then a NaN
+            score[rng.random(score.shape) < 0.4] = np.inf
+            score[rng.random(score.shape) < 0.2] = score.flat[0]
+        if trial % 10 == 0:
+            score[rng.random(score.shape) < 0.02] = np.nan
+        if trial % 25 == 0:
+            score[:] = np.inf
+        lo, hi = sorted(rng.choice(np.concatenate([SIGMAS, [0.0, 0.01]]), 2))
+        allowed = (lo <= SIGMAS) & (hi >= SIGMAS)
+        masked = np.where(allowed, score, np.inf) if allowed.any() else score
+        expected = np.unravel_index(int(np.argmin(masked)), masked.shape)
+        k, i, j, finite = _best_candidate(score, SIGMAS, lo, hi)
+        assert finite == bool(np.isfinite(masked[expected]))
+        if finite:  # the index matters only for a finite winner (else the fit falls back)
+            assert (k, i, j) == expected
+
+
 def test_each_subsets_fit_is_the_least_squares_solution_on_its_columns():
     """The written-out 2 x 2 solves against numpy's lstsq on the design's columns, candidate by candidate."""
     from screwmetric.geometry.edge_profiles import SUBSET_COLUMNS, SUBSETS, design_by_bin, fit_design, solve_subsets
