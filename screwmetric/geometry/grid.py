@@ -60,6 +60,19 @@ def cell_centres(xs: Array, zs: Array, cells: NDArray[np.int64]) -> Array:
     return np.stack([0.5 * (xs[ci] + xs[ci + 1]), 0.5 * (zs[cj] + zs[cj + 1])], axis=1)
 
 
+def all_cells(xs: Array, zs: Array) -> tuple[NDArray[np.int64], NDArray[np.int64], Array]:
+    """Every cell of a grid with nodes ``xs`` and ``zs``, ``ci`` major: ``(ci, cj, centres)``.
+
+    Row ``ci * (nz - 1) + cj`` is cell ``(ci, cj)``, its centre as :func:`cell_centres` gives it;
+    shapes (M,), (M,) and (M, 2) for ``M = (nx - 1) (nz - 1)``.
+    """
+    n_x, n_z = xs.shape[0] - 1, zs.shape[0] - 1
+    centres = np.empty((n_x * n_z, 2))
+    centres[:, 0] = np.repeat(0.5 * (xs[:-1] + xs[1:]), n_z)
+    centres[:, 1] = np.tile(0.5 * (zs[:-1] + zs[1:]), n_x)
+    return np.repeat(np.arange(n_x), n_z), np.tile(np.arange(n_z), n_x), centres
+
+
 def face_grid(extents: ArrayLike, pitch: float) -> FaceGrid:
     """Regular antipodal grid over the ``+-y`` faces of a box.
 

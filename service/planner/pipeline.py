@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from models.registry import DEFAULT_MODEL, load_model
 from screwmetric.errors import InvalidInputError
+from screwmetric.geometry.grid import all_cells
 from screwmetric.geometry.screw import Screw
 from screwmetric.geometry.se3 import transform_points
 from screwmetric.socp.fast import solve_batch
@@ -322,12 +323,9 @@ def _grid_cells(face_plans: list[FacePlan]) -> GridCells:
     """Every cell of every face pair, face pair by face pair, ``ci`` major."""
     parts = []
     for k, fp in enumerate(face_plans):
-        xs, zs = fp.grid.xs, fp.grid.zs
-        n_x, n_z = xs.shape[0] - 1, zs.shape[0] - 1
-        ci, cj = np.repeat(np.arange(n_x), n_z), np.tile(np.arange(n_z), n_x)  # ci major
-        local = np.zeros((n_x * n_z, 3))  # the cells' centres on the jaw plane y = 0 of {O}
-        local[:, 0] = np.repeat(0.5 * (xs[:-1] + xs[1:]), n_z)
-        local[:, 2] = np.tile(0.5 * (zs[:-1] + zs[1:]), n_x)
+        ci, cj, xz = all_cells(fp.grid.xs, fp.grid.zs)  # ci major, as the scores' reshape
+        local = np.zeros((ci.shape[0], 3))  # the cells' centres on the jaw plane y = 0 of {O}
+        local[:, 0], local[:, 2] = xz[:, 0], xz[:, 1]
         centres = transform_points(fp.faces.frame.transform(), local)
         parts.append((np.full(ci.shape[0], k), ci, cj, fp.scores.reshape(-1), fp.occupied.reshape(-1), centres))
     faces, ci, cj, scores, occupied, centres = (np.concatenate(column) for column in zip(*parts, strict=True))

@@ -49,12 +49,17 @@ class _Field(NamedTuple):
     message_type: Descriptor | None  # of a message field, a repeated one, or a map's values
 
 
-_FIELDS: dict[str, tuple[_Field, ...]] = {}
+class _Table(NamedTuple):
+    fields: tuple[_Field, ...]  # in declaration order
+    by_name: dict[str, _Field]
 
 
-def _fields(descriptor: Descriptor) -> tuple[_Field, ...]:
-    """The fields of a message type, in declaration order (built on first use)."""
-    found = _FIELDS.get(descriptor.full_name)
+_TABLES: dict[str, _Table] = {}
+
+
+def _table(descriptor: Descriptor) -> _Table:
+    """The fields of a message type (built on first use)."""
+    found = _TABLES.get(descriptor.full_name)
     if found is None:
         fields = []
         for field in descriptor.fields:
@@ -68,7 +73,7 @@ def _fields(descriptor: Descriptor) -> tuple[_Field, ...]:
             else:
                 kind = _MESSAGE if sub is not None else _SCALAR
             fields.append(_Field(field.name, kind, _shape(field), bool(field.has_presence), sub))
-        found = _FIELDS[descriptor.full_name] = tuple(fields)
+        found = _TABLES[descriptor.full_name] = _Table(tuple(fields), {f.name: f for f in fields})
     return found
 
 
@@ -82,7 +87,7 @@ def message_to_body(message: Message, *, drop_empty: bool = False) -> dict[str, 
             without the field).
     """
     body: dict[str, Any] = {}
-    for field in _fields(message.DESCRIPTOR):
+    for field in _table(message.DESCRIPTOR).fields:
         name, kind = field.name, field.kind
         value = getattr(message, name)
         if kind == _MAP_OF_MESSAGES:
@@ -110,7 +115,7 @@ def message_to_body(message: Message, *, drop_empty: bool = False) -> dict[str, 
 
 
 def _fill(message: Message, body: dict[str, Any], descriptor: Descriptor) -> None:
-    by_name = _fields_by_name(descriptor)
+    by_name = _table(descriptor).by_name
     for name, value in body.items():
         field = by_name.get(name)
         if field is None:
@@ -140,16 +145,6 @@ def _fill(message: Message, body: dict[str, Any], descriptor: Descriptor) -> Non
             target.SetInParent()  # an empty nested object is still set
         else:
             setattr(message, name, value)
-
-
-_BY_NAME: dict[str, dict[str, _Field]] = {}
-
-
-def _fields_by_name(descriptor: Descriptor) -> dict[str, _Field]:
-    found = _BY_NAME.get(descriptor.full_name)
-    if found is None:
-        found = _BY_NAME[descriptor.full_name] = {f.name: f for f in _fields(descriptor)}
-    return found
 
 
 def body_to_message(body: dict[str, Any], message: M) -> M:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from screwmetric.errors import InvalidInputError
-from screwmetric.geometry.grid import cell_centres, face_grid
+from screwmetric.geometry.grid import all_cells, cell_centres, face_grid
 
 
 def test_a_small_grid_by_hand():
@@ -33,3 +33,11 @@ def test_a_small_grid_by_hand():
 def test_bad_extents_or_pitch_are_refused(extents, pitch):
     with pytest.raises(InvalidInputError):
         face_grid(extents, pitch)
+
+
+def test_all_cells_are_each_cell_once_ci_major_at_its_centre():
+    grid = face_grid([0.05, 0.06, 0.03], 0.01)  # 5 x 3 cells
+    ci, cj, centres = all_cells(grid.xs, grid.zs)
+    np.testing.assert_array_equal(ci, np.repeat(np.arange(5), 3))
+    np.testing.assert_array_equal(cj, np.tile(np.arange(3), 5))
+    np.testing.assert_array_equal(centres, cell_centres(grid.xs, grid.zs, np.stack([ci, cj], axis=1)))
