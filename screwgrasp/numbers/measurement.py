@@ -233,6 +233,15 @@ def markdown_table(head: Sequence[str], align: Sequence[str], rows: Sequence[Seq
     return lines + [f"| {' | '.join(row)} |" for row in rows]
 
 
+def room_above(best: int, n: int) -> float:
+    """The most points any arm can stand above a baseline that succeeded ``best`` times in ``n``.
+
+    An arm that succeeds in every trial stands ``100 (n - best) / n`` points above it, so a bar of
+    +20 points is out of reach of any grasp once the baseline succeeds in more than 80 % of the trials.
+    """
+    return 100.0 * (n - best) / n if n else 0.0
+
+
 def span(values: Iterable[float], digits: int = 2) -> str:
     """``lo–hi`` of ``values`` to ``digits`` decimals, or one value when both ends print the same."""
     items = sorted(values)

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from screwgrasp.numbers.measurement import CommandRun, Measurement, markdown_table, read_study, runs_of
+from screwgrasp.numbers.measurement import CommandRun, Measurement, markdown_table, read_study, room_above, runs_of
 
 #: The command of the cost measurement.
 SCORE_COST_COMMAND = ".venv/bin/python bench/score_cost.py --json"
@@ -45,6 +45,12 @@ def _met(run: CommandRun, task: str) -> bool:
     return scored >= sampler
 
 
+def _reachable(run: CommandRun, task: str) -> bool:
+    """Whether a re-rank that never fails would meet the +20 points: the sampler's own top left room for it."""
+    _, sampler, _, n = _counts(run, task)
+    return n > 0 and room_above(sampler, n) >= 100.0 * RESCORE_MARGIN - 1e-9
+
+
 def _rescore_line(runs: Sequence[CommandRun]) -> str:
     parts = []
     for task in (*DECIDING_TASKS, *PLAIN_TASKS):
@@ -52,13 +58,27 @@ def _rescore_line(runs: Sequence[CommandRun]) -> str:
         scored, sampler, ours, n = (sum(c[i] for c in counts) for i in range(4))
         parts.append(f"{task} {scored}/{n} re-ranked vs {sampler}/{n} the sampler's own (ours {ours}/{n})")
     met = sum(_met(r, t) for r in runs for t in (*DECIDING_TASKS, *PLAIN_TASKS))
-    return "; ".join(parts) + f" (seeds 0 and 1; issue #15's bar met on {met} of {len(runs) * 6} task-seeds)"
+    reachable = sum(_reachable(r, t) for r in runs for t in DECIDING_TASKS)
+    return "; ".join(parts) + (
+        f" (seeds 0 and 1; issue #15's bar met on {met} of {len(runs) * 6} task-seeds; of the"
+        f" {len(runs) * len(DECIDING_TASKS)} deciding task-seeds, +20 points was within reach of any order on"
+        f" {reachable}: where the sampler's own top failed in at least a fifth of the trials)"
+    )
 
 
 def rescore_table(doc: Mapping[str, Any]) -> str:
     """docs/harness.md's table: per task and seed, the sampler's top, its grasps re-ranked by score, ours."""
     runs = runs_of(doc, "rescore-tasks")
-    head = ["task", "seed", "re-ranked by `score`", "sampler's own top", "difference", "issue #15 asks", "ours (plan)"]
+    head = [
+        "task",
+        "seed",
+        "re-ranked by `score`",
+        "sampler's own top",
+        "difference",
+        "the most any order could be above it",
+        "issue #15 asks",
+        "ours (plan)",
+    ]
     rows = []
     for task in (*DECIDING_TASKS, *PLAIN_TASKS):
         for seed, run in enumerate(runs):
@@ -66,11 +86,11 @@ def rescore_table(doc: Mapping[str, Any]) -> str:
             gap = 100.0 * (scored - sampler) / n if n else 0.0
             ask = "+20 points" if task in DECIDING_TASKS else "no worse"
             verdict = f"{ask}: {'met' if _met(run, task) else '**not met**'}"
-            rows.append(
-                [task, str(seed), f"**{scored}/{n}**", f"{sampler}/{n}", f"{gap:+.0f} points", verdict, f"{ours}/{n}"]
-            )
+            room = f"+{room_above(sampler, n):.0f} points"
+            cells = [f"**{scored}/{n}**", f"{sampler}/{n}", f"{gap:+.0f} points", room, verdict, f"{ours}/{n}"]
+            rows.append([task, str(seed), *cells])
     cmds = ", ".join(f"`{r.command}`" for r in runs)
-    align = ["---", "---:", "---:", "---:", "---:", "---", "---:"]
+    align = ["---", "---:", "---:", "---:", "---:", "---:", "---", "---:"]
     return "\n".join([*markdown_table(head, align, rows), "", cmds + "."])
 
 

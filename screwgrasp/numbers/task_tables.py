@@ -14,7 +14,15 @@ from pathlib import Path
 from typing import Any
 
 from models.names import DEFAULT_MODEL
-from screwgrasp.numbers.measurement import CommandRun, Measurement, markdown_table, percent, read_study, runs_of
+from screwgrasp.numbers.measurement import (
+    CommandRun,
+    Measurement,
+    markdown_table,
+    percent,
+    read_study,
+    room_above,
+    runs_of,
+)
 
 #: The paper's robot: successful trials per task (DESIGN.md section 10).
 PAPER_ROBOT = {"pivot": "13/16", "pour": "10/11", "screw": "5/15"}
@@ -170,6 +178,12 @@ def _margin_met(run: CommandRun, task: str) -> bool:
     return n > 0 and ours - max(centre, top) >= LOADED_MARGIN * n - 1e-9
 
 
+def _margin_reachable(run: CommandRun, task: str) -> bool:
+    """Whether a grasp that never fails would meet the bar: the best baseline left room for it."""
+    _, centre, top, n = _loaded_counts(run, task)
+    return n > 0 and room_above(max(centre, top), n) >= 100.0 * LOADED_MARGIN - 1e-9
+
+
 def _loaded_line(runs: Sequence[CommandRun]) -> str:
     parts = []
     for task in LOADED_TASKS:
@@ -177,22 +191,37 @@ def _loaded_line(runs: Sequence[CommandRun]) -> str:
         ours, centre, top, n = (sum(c[i] for c in counts) for i in range(4))
         parts.append(f"{task} {ours}/{n} vs centre {centre}/{n}, top-down {top}/{n}")
     met = sum(_margin_met(r, t) for r in runs for t in LOADED_TASKS)
-    return "; ".join(parts) + f" (seeds 0 and 1; the +20-point bar met on {met} of {len(runs) * len(LOADED_TASKS)})"
+    reachable = sum(_margin_reachable(r, t) for r in runs for t in LOADED_TASKS)
+    return "; ".join(parts) + (
+        f" (seeds 0 and 1; the +20-point bar met on {met} of {len(runs) * len(LOADED_TASKS)}, and within reach of"
+        f" any grasp on {reachable}: where the best baseline failed in at least a fifth of the trials)"
+    )
 
 
 def loaded_tasks_table(doc: Mapping[str, Any]) -> str:
     """docs/harness.md's table: per loaded task and seed, ours against both baselines, and the +20-point bar."""
     runs = runs_of(doc, "loaded-tasks")
-    head = ["task", "seed", "ours", "centre baseline", "top-down baseline", "ours − best baseline", "+20 points"]
+    head = [
+        "task",
+        "seed",
+        "ours",
+        "centre baseline",
+        "top-down baseline",
+        "ours − best baseline",
+        "the most any grasp could be above it",
+        "+20 points",
+    ]
     rows = []
     for task in LOADED_TASKS:
         for seed, run in enumerate(runs):
             ours, centre, top, n = _loaded_counts(run, task)
-            gap = 100.0 * (ours - max(centre, top)) / n if n else 0.0
+            best = max(centre, top)
+            gap = 100.0 * (ours - best) / n if n else 0.0
             cells = [f"**{ours}/{n}**", f"{centre}/{n}", f"{top}/{n}", f"{gap:+.0f} points"]
+            cells.append(f"+{room_above(best, n):.0f} points")
             rows.append([task, str(seed), *cells, "met" if _margin_met(run, task) else "**not met**"])
     cmds = ", ".join(f"`{r.command}`" for r in runs)
-    align = ["---", "---:", "---:", "---:", "---:", "---:", "---"]
+    align = ["---", "---:", "---:", "---:", "---:", "---:", "---:", "---"]
     return "\n".join([*markdown_table(head, align, rows), "", cmds + "."])
 
 

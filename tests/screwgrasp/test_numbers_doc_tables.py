@@ -279,3 +279,57 @@ def test_the_sequence_tasks_table_from_hand_written_runs():
     assert "| pivot_pour | 0 | **18/20** | 1: 20 | 1: 20 |" in table
     assert "| pour_return | 0 | **17/20** | 0: 19, 1: 1 | 0: 19, 1: 1 |" in table
     assert "| tumble | 1 | **20/20** | 0: 2, 1: 18 | 0: 2, 1: 18 |" in table
+
+
+def test_the_loaded_tasks_table_says_how_much_room_the_best_baseline_left():
+    """Ours against the better baseline, and the most a grasp that never fails could stand above it (by hand)."""
+    from screwgrasp.numbers.measurement import room_above
+    from screwgrasp.numbers.task_tables import LOADED_TASKS
+
+    assert room_above(16, 20) == 20.0 and room_above(19, 20) == 5.0 and room_above(0, 0) == 0.0
+
+    def run(seed, counts):
+        by_task = {
+            t: {"ours_success": o, "baseline_success": c, "top_down_success": d, "executed": 20}
+            for t, (o, c, d) in zip(LOADED_TASKS, counts, strict=True)
+        }
+        return CommandRun(f"screwgrasp sim run --seed {seed}", 60.0, {"summary": {"by_task": by_task}})
+
+    # seed 0: pour_heavy 20 vs 16 / 12 (+20, room +20: met); screw_resist 19 vs 17 / 18 (+5, room +10)
+    runs = [run(0, ((20, 16, 12), (19, 17, 18), (18, 20, 10))), run(1, ((17, 10, 9), (20, 20, 20), (15, 14, 11)))]
+    doc = _doc(**{"loaded-tasks": runs})
+    table = DOC_REGIONS["docs/harness.md"]["loaded-tasks-table"](doc)
+    assert "| pour_heavy | 0 | **20/20** | 16/20 | 12/20 | +20 points | +20 points | met |" in table
+    assert "| screw_resist | 0 | **19/20** | 17/20 | 18/20 | +5 points | +10 points | **not met** |" in table
+    assert "| pivot_wall | 0 | **18/20** | 20/20 | 10/20 | -10 points | +0 points | **not met** |" in table
+    assert "| pour_heavy | 1 | **17/20** | 10/20 | 9/20 | +35 points | +50 points | met |" in table
+    # room for +20 only where the better baseline failed in 4 or more of 20: pour_heavy both seeds, pivot_wall 1
+    from screwgrasp.numbers.task_tables import SEQUENCE_MEASUREMENTS
+
+    (loaded,) = [m for m in SEQUENCE_MEASUREMENTS if m.name == "loaded-tasks"]
+    line = loaded.result(runs)
+    assert "the +20-point bar met on 2 of 6, and within reach of any grasp on 3" in line
+
+
+def test_the_rescore_table_says_how_much_room_the_sampler_left():
+    """The re-ranked top against the sampler's own, and the room the sampler's own left (by hand)."""
+    from screwgrasp.numbers.rescore_tables import DECIDING_TASKS, PLAIN_TASKS, RESCORE_MEASUREMENTS
+
+    def run(seed, counts):
+        by_task = {
+            t: {"antipodal_scored_success": s, "antipodal_success": a, "ours_success": o, "executed": 20}
+            for t, (s, a, o) in zip((*DECIDING_TASKS, *PLAIN_TASKS), counts, strict=True)
+        }
+        return CommandRun(f"screwgrasp sim run --seed {seed}", 60.0, {"summary": {"by_task": by_task}})
+
+    counts = ((20, 18, 20), (20, 10, 20), (16, 16, 17), (19, 15, 16), (20, 18, 20), (17, 18, 18))
+    runs = [run(0, counts), run(1, counts)]
+    table = DOC_REGIONS["docs/harness.md"]["rescore-tasks-table"](_doc(**{"rescore-tasks": runs}))
+    assert "| pivot | 0 | **20/20** | 18/20 | +10 points | +10 points | +20 points: **not met** | 20/20 |" in table
+    assert "| pour_heavy | 0 | **20/20** | 10/20 | +50 points | +50 points | +20 points: met | 20/20 |" in table
+    assert "| screw | 1 | **17/20** | 18/20 | -5 points | +10 points | no worse: **not met** | 18/20 |" in table
+    (tasks,) = [m for m in RESCORE_MEASUREMENTS if m.name == "rescore-tasks"]
+    line = tasks.result(runs)
+    # pour_heavy (room 50), screw_resist (room 20), pivot_wall (room 25) on both seeds: 6 of 8
+    assert "of the 8 deciding task-seeds, +20 points was within reach of any order on 6" in line
+    assert "issue #15's bar met on 6 of 12" in line  # pour_heavy and pivot_wall (+20), pour (no worse), both seeds
