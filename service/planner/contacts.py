@@ -19,7 +19,18 @@ outer surface is there:
 A side with fewer than :data:`MIN_POINTS` points in the cell (that face unseen) takes the mirror
 of the other side's contact in the mid-plane, ``y = 0`` of {O} (the box is symmetric about it, and
 so is a body of revolution standing on its axis: an unseen far side of a can is as far out as the
-near side), or the box face when neither side is seen. The contact normals stay the box's
+near side), or the box face when neither side is seen, but for one case. A can's flank is seen
+edge-on, and in its top row (just below the rim) neither side has a point: what the camera saw
+there is the can's top, whose points the rule above leaves out as another face's. The fingers
+close until they meet the can, and the top's rim says where that is: so where neither side of a
+cell is seen, its points on the top face (within ``band`` of it, not of the ends) give both
+contacts, at ``+-`` the farther side's outermost ``|y|``, when each side holds enough of them for
+its outermost to lie near the edge (``2 w / band`` on a face ``w`` wide, ``2 half_y / band`` a side)
+and lies more than ``band`` inside the box face, the two within ``band`` of each other: a body's
+section there, narrower than its box (on a can ``sqrt(r^2 - x^2)`` at the cell's inner edge). A
+box's top reaches its faces, a top seen only in part reaches one face and not the other, a sparse
+top has too few points to say, and strays reach past the faces; each of those keeps the box
+faces. The contact normals stay the box's
 (``+-y``): the fingers' pads are parallel. A noisy face is a layer a few sigma thick: the open
 fingers must pass outside all of it, not just outside its centre, which :class:`SurfaceEnvelope`
 measures over a finger's footprint
@@ -200,6 +211,39 @@ def _side_surfaces(
     return surfaces, seen
 
 
+def _top_section(
+    y: Array, query: NDArray[np.int64], unseen: NDArray[np.bool_], half_y: float, band: float
+) -> tuple[Array, NDArray[np.bool_]]:
+    """Where the top face says a body's section lies inside its box: the cells of the module docstring's last rule.
+
+    Args:
+        y: The points' ``y`` in {O}, shape (N,), metres.
+        query: Each top-face point's query (``-1``: none, or not a top-face point), shape (N,).
+        unseen: The queries whose two sides are unseen, shape (M,).
+        half_y: Half the box's jaw side, metres.
+        band: The layer band, metres.
+
+    Returns:
+        The section's reach ``|y|``, shape (M,) (NaN where not found), and where it is found: each
+        side holds at least ``2 half_y / band`` top points (so that its outermost lies within half
+        a band of the edge of a face sampled evenly, a can's top or a box's), each side's outermost
+        ``|y|`` lies more than ``band`` inside the box face, and the two lie within ``band`` of
+        each other; the reach is the farther side's.
+    """
+    m = unseen.shape[0]
+    pick = query >= 0
+    pick[pick] = unseen[query[pick]]
+    group = 2 * query[pick] + (y[pick] > 0.0)  # (query, side)
+    count = np.bincount(group, minlength=2 * m).reshape(m, 2)
+    sides = np.zeros(2 * m)  # a group without points stays 0 (and is not found: too few)
+    np.maximum.at(sides, group, np.abs(y[pick]))
+    sides = sides.reshape(m, 2)
+    enough = max(MIN_POINTS, int(np.ceil(2.0 * half_y / band)))
+    found = unseen & (count >= enough).all(axis=1)
+    found &= (sides.max(axis=1) < half_y - band) & (np.abs(sides[:, 0] - sides[:, 1]) <= band)
+    return np.where(found, sides.max(axis=1), np.nan), found
+
+
 def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     """Finger contacts of ``cells`` on the measured surface (module docstring).
 
@@ -239,6 +283,13 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
         float(half_extents[2]) - band,
         band,
     )
+    unseen = np.asarray(~seen.any(axis=1), dtype=np.bool_)
+    if unseen.any():  # neither side seen: the top face may still say where the body is (module docstring)
+        x_in = float(half_extents[0]) - band
+        on_top = (np.abs(x) < x_in) & (z >= float(half_extents[2]) - band)
+        query = np.where(on_top, lookup[ci * n_z + cj], -1)
+        reach, found = _top_section(y, query, unseen, half_y, band)
+        surfaces[found], seen[found] = reach[found, None], True
     for side, sign in ((0, -1.0), (1, 1.0)):
         ok = seen[:, side]
         contacts[ok, side, 1] = sign * np.minimum(surfaces[ok, side], half_y + band)
@@ -247,124 +298,3 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
         mirror = ~measured[:, side] & measured[:, 1 - side]
         contacts[mirror, side, 1] = -contacts[mirror, 1 - side, 1]
     return CellContacts(contacts, measured)
-
-
-@compiled
-def _lean(centre: float, before: float, after: float, pitch: float) -> float:  # pragma: no cover - compiled
-    """``|dy/ds|`` at a cell from its neighbours' ``y`` (NaN: not measured), 0 when none is.
-
-    The central difference, else the forward one, else the backward one (one-sided at an edge).
-    """
-    slope = (after - before) / (2.0 * pitch)
-    if not np.isfinite(slope):
-        slope = (after - centre) / pitch
-        if not np.isfinite(slope):
-            slope = (centre - before) / pitch
-    return abs(slope) if np.isfinite(slope) else 0.0
-
-
-@compiled
-def _slopes(
-    y: Array,
-    near_rows: NDArray[np.int64],
-    centres: Array,
-    ci: NDArray[np.int64],
-    cj: NDArray[np.int64],
-    pitch_x: float,
-    pitch_z: float,
-) -> Array:  # pragma: no cover - compiled
-    """The slopes of :func:`contacts_and_slopes` (its docstring) for the cells ``(ci, cj)``, shape (M, 2).
-
-    ``y``: each side's measured contact on the (x, z) grid with one cell of NaN padding, shape
-    (nx + 1, nz + 1, 2) (NaN where not measured); ``near_rows``: the rows measured (sorted), the
-    cells' own rows among them; ``centres``: the cells' centres along x, shape (nx - 1,).
-
-    Along x, per row and side: the difference slope of each cell, and at least twice the
-    steepest secant of ``|y|`` from the row's crest (the measured cell nearest ``x = 0``, the
-    first on a tie) out to the cell (a secant that rises past the crest counts 0). Along z, the
-    difference slope of the cell itself; the slope is the larger.
-    """
-    n_x, n_z = y.shape[0] - 2, y.shape[1] - 2
-    propagated = np.zeros((n_x, n_z, 2))  # along x, for the rows of near_rows
-    for row in near_rows:
-        g = row + 1
-        for s in range(2):
-            crest, nearest = -1, np.inf
-            for i in range(n_x):
-                propagated[i, row, s] = _lean(y[i + 1, g, s], y[i, g, s], y[i + 2, g, s], pitch_x)
-                if np.isfinite(y[i + 1, g, s]) and abs(centres[i]) < nearest:
-                    crest, nearest = i, abs(centres[i])
-            if crest < 0:  # nothing measured on this side of the row
-                continue
-            top = abs(y[crest + 1, g, s])
-            for step in (1, -1):  # outwards from the crest, to the right, then to the left
-                steepest, i = 0.0, crest
-                while 0 <= i < n_x:
-                    span = abs(centres[i] - centres[crest])
-                    if span > 0.0:
-                        secant = 2.0 * (top - abs(y[i + 1, g, s])) / span
-                        if np.isfinite(secant):
-                            steepest = max(steepest, secant)
-                    propagated[i, row, s] = max(propagated[i, row, s], steepest)
-                    i += step
-    out = np.empty((ci.shape[0], 2))
-    for k in range(ci.shape[0]):
-        i, j = ci[k] + 1, cj[k] + 1
-        for s in range(2):
-            out[k, s] = max(propagated[ci[k], cj[k], s], _lean(y[i, j, s], y[i, j - 1, s], y[i, j + 1, s], pitch_z))
-    return out
-
-
-def contacts_and_slopes(face: FaceCloud, cells: NDArray[np.int64]) -> tuple[CellContacts, Array]:
-    """The cells' contacts and how steeply the measured surface leans against the jaw plane there.
-
-    One measurement (:func:`cell_contacts`) of the cells' rows and their neighbours above and
-    below gives both. A finger pad presses along ``y``; it holds where the surface's normal lies
-    inside its friction cone, i.e. where the surface is within ``atan(mu)`` of parallel to the pad.
-
-    * The slope of a side at cell ``(i, j)`` is the largest of ``|dy/dx|`` and ``|dy/dz|`` by
-      central differences of the measured contacts of the neighbouring cells (one-sided at an
-      edge; 0 where no neighbour is measured). On a can of radius ``r`` it is
-      ``x / sqrt(r^2 - x^2)``: past 0.3 (a Panda finger's friction) 10 mm off the axis of a 7 cm
-      can.
-    * Across the face (along x) a body's section is convex (a box's, a can's, a bottle's): its
-      surface leans more and more from its crest outwards. So along each row the slope of a side
-      is at least twice the steepest secant from the row's crest (the measured cell nearest the
-      box's mid-plane ``x = 0``) to a cell between (twice: a circle's tangent at ``x`` leans twice
-      its secant from the crest). A depth camera sees a can's flank edge-on, and there its few
-      points (flying pixels at the silhouette, mixed with the background) can pass for a flat
-      face; the cells between it and the crest, seen face-on, say how steep the flank is.
-
-    Args:
-        face: The cloud on the face pair's grid.
-        cells: The cells asked for, shape (M, 2).
-
-    Returns:
-        The contacts of ``cells``, and shape (M, 2): the slope of each side (finger 1, finger 2),
-        dimensionless.
-    """
-    m = cells.shape[0]
-    if m == 0:
-        return cell_contacts(face, cells), np.zeros((0, 2))
-    xs, zs = face.xs, face.zs
-    n_x, n_z = xs.shape[0] - 1, zs.shape[0] - 1
-    rows = np.unique(cells[:, 1])
-    near_rows = np.unique(np.concatenate([rows - 1, rows, rows + 1]))
-    near_rows = near_rows[(near_rows >= 0) & (near_rows < n_z)]
-    # Every cell of those rows: the x neighbours and each row's crest; the rows above and below
-    # give the z neighbours.
-    ci, cj = np.meshgrid(np.arange(n_x), near_rows, indexing="ij")
-    query = np.stack([ci.reshape(-1), cj.reshape(-1)], axis=1)
-    measured = cell_contacts(face, query)
-    # y of each side on a dense (x, z) grid, NaN where not measured; one cell of NaN padding
-    y = np.full((n_x + 2, n_z + 2, 2), np.nan)
-    seen = measured.measured
-    yq = np.where(seen, measured.contacts[:, :, 1], np.nan)
-    y[query[:, 0] + 1, query[:, 1] + 1] = yq
-    pitch_x, pitch_z = float(xs[1] - xs[0]), float(zs[1] - zs[0])
-    centres = cell_centres(xs, zs, np.stack([np.arange(n_x), np.zeros(n_x, dtype=np.int64)], axis=1))[:, 0]
-    ci, cj = columns(cells)
-    slopes = _slopes(y, near_rows, centres, ci, cj, pitch_x, pitch_z)
-    row_of = np.searchsorted(near_rows, cells[:, 1])
-    index = cells[:, 0] * near_rows.shape[0] + row_of  # row in ``query`` (meshgrid order: x major)
-    return CellContacts(measured.contacts[index], measured.measured[index]), slopes

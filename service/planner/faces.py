@@ -27,9 +27,10 @@ from screwmetric.socp.normalise import min_max
 from screwmetric.socp.problem import MetricParams
 from service.planner.clearance import SurfaceEnvelope
 from service.planner.collision import OccupancyGrid
-from service.planner.contacts import CellContacts, FaceCloud, contacts_and_slopes
+from service.planner.contacts import CellContacts, FaceCloud
 from service.planner.object_cloud import StageClock, object_cloud
 from service.planner.scoring import PairScorer, SocpScorer, envelope_violations
+from service.planner.slopes import contacts_and_slopes
 from service.planner.types import ContactFaces, PlanOptions
 
 Array = NDArray[np.float64]
@@ -115,7 +116,7 @@ class FacePlan:
         )
 
     def measured(self, noise: float | None, cells: NDArray[np.int64]) -> tuple[CellContacts, Array]:
-        """:func:`~service.planner.contacts.contacts_and_slopes` of ``cells`` (M, 2) on this pair's cloud.
+        """:func:`~service.planner.slopes.contacts_and_slopes` of ``cells`` (M, 2) on this pair's cloud.
 
         Kept for the same ``noise`` and cells: the exact re-rank and the poses both measure the
         region's cells (:func:`~service.planner.exact.rerank`, the poses' grasp centres), and one

@@ -69,7 +69,7 @@ def _grasp_centres(face_plans: list[FacePlan], cut: float, opts: PlanOptions, no
 
     The occupied cells above the cut (``heuristic="cells"``) or up to ``4 * max_poses`` random
     region points per face pair (``"random"``), less those where the measured surface leans more
-    than ``atan(mu)`` against the jaws (:func:`~service.planner.contacts.contacts_and_slopes`): the
+    than ``atan(mu)`` against the jaws (:func:`~service.planner.slopes.contacts_and_slopes`): the
     pads would slide off it, whatever the grid's box faces promise.
     """
     rng = np.random.default_rng(opts.seed) if opts.heuristic == "random" else None

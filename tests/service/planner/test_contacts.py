@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from screwmetric.geometry.grid import face_grid
-from service.planner.contacts import FaceCloud, cell_contacts, contacts_and_slopes
+from service.planner.contacts import FaceCloud, cell_contacts
+from service.planner.slopes import contacts_and_slopes
 
 
 def project(local, grid):
@@ -64,67 +65,61 @@ def test_a_noisy_faces_contact_is_its_centre_not_its_tail(sigma):
     np.testing.assert_allclose(result.contacts[~seen, :, 1], np.tile([-0.03, 0.03], (int((~seen).sum()), 1)))
 
 
-def test_a_cans_surface_leans_past_the_friction_cone_off_its_axis():
-    rng = np.random.default_rng(2)
-    r = 0.035
-    local = cylinder(rng, r, n=40000)
-    half = np.array([r, r, 0.1])
-    grid = face_grid(2 * half, 0.01)
-    cells = np.array([[i, 10] for i in range(len(grid.xs) - 1)])
-    own, slopes = contacts_and_slopes(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005), cells)
-    alone = cell_contacts(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005), cells)
-    np.testing.assert_array_equal(own.contacts, alone.contacts)  # the same contacts as measured alone
-    x = 0.5 * (grid.xs[cells[:, 0]] + grid.xs[cells[:, 0] + 1])
-    # the oracle: dy/dx of y = sqrt(r^2 - x^2), over the 2 cm of a central difference
-    lean = np.abs(x) / np.sqrt(r**2 - np.minimum(x**2, (0.9 * r) ** 2))
-    centre = np.abs(x) <= 0.016
-    np.testing.assert_allclose(slopes[centre].max(axis=1), lean[centre], atol=0.12)
-    assert np.all(slopes[np.abs(x) >= 0.02].max(axis=1) > 0.3)  # past a Panda pad's friction cone
-    assert np.all(slopes[np.abs(x) <= 0.005].max(axis=1) < 0.15)
+def test_a_cans_flank_whose_sides_are_unseen_is_measured_on_its_top_and_leans():
+    """A can seen from above and in front: its flanks' sides are lost, its top disk is all seen.
 
-
-def test_a_flat_noisy_face_does_not_lean():
-    rng = np.random.default_rng(3)
-    n = 20000
-    face = np.column_stack([rng.uniform(-0.08, 0.08, n), np.full(n, -0.03), rng.uniform(-0.1, 0.1, n)])
-    local = face + rng.normal(0.0, 0.001, face.shape)
-    half = np.array([0.08, 0.03, 0.1])
-    grid = face_grid(2 * half, 0.01)
-    cells = np.argwhere(np.ones((len(grid.xs) - 1, len(grid.zs) - 1), dtype=bool))
-    _, slopes = contacts_and_slopes(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.001), cells)
-    assert np.quantile(slopes[:, 0], 0.99) < 0.15
-
-
-def test_a_cans_flank_seen_edge_on_still_leans():
-    """A can seen from one side, its flanks lost to holes and flying pixels that pass for a flat far side.
-
-    The oracle is the circle: its tangent at ``x`` leans ``x / sqrt(r^2 - x^2)``, past a Panda
-    pad's friction (0.3) 10 and 20 mm off the axis of a 26 mm can. The flying pixels spread in
-    depth behind the silhouette (between the can's edge and the background), so the far side's
-    cells near the flanks look measured and flat; the convex section says otherwise.
+    The top row's cells off the axis have no side point on either side, only the top disk's,
+    whose rim is the can's section. The oracle is the circle: the outer columns' contacts lie on
+    the chord ``sqrt(r^2 - x^2)`` over the cell (not on the box faces at ``+-r``), and the flank
+    leans past a pad's friction (its tangent ``x / sqrt(r^2 - x^2)`` is over 0.6 there).
     """
-    rng = np.random.default_rng(4)
-    r, n = 0.026, 8000
-    x = rng.uniform(-0.016, 0.016, n)  # the near side, seen face-on; its grazing flanks are holes
-    near = np.column_stack([x, -np.sqrt(r**2 - x**2), rng.uniform(-0.1, 0.1, n)])
-    m = 3000
-    flank = rng.choice([-1.0, 1.0], m) * rng.uniform(0.016, r, m)
-    flying = np.column_stack([flank, rng.uniform(0.6 * r, r + 0.002, m), rng.uniform(-0.1, 0.1, m)])
-    local = np.vstack([near, flying]) + rng.normal(0.0, 0.0005, (n + m, 3))
-    half = np.array([r, r, 0.1])
+    rng = np.random.default_rng(7)
+    r, h, n = 0.0345, 0.1, 20000
+    x = rng.uniform(-0.012, 0.012, n)  # the front wall, seen face-on near the axis only
+    wall = np.column_stack([x, -np.sqrt(r**2 - x**2), rng.uniform(-h / 2, h / 2, n)])
+    rho, phi = r * np.sqrt(rng.uniform(0, 1, n)), rng.uniform(0, 2 * np.pi, n)
+    top = np.column_stack([rho * np.cos(phi), rho * np.sin(phi), np.full(n, h / 2)])
+    local = np.vstack([wall, top]) + rng.normal(0.0, 0.0005, (2 * n, 3))
+    half = np.array([r, r, h / 2])
     grid = face_grid(2 * half, 0.01)
-    row = 10
-    cells = np.array([[i, row] for i in range(len(grid.xs) - 1)])
-    own, slopes = contacts_and_slopes(FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005), cells)
-    centre = 0.5 * (grid.xs[cells[:, 0]] + grid.xs[cells[:, 0] + 1])
-    tangent = np.abs(centre) / np.sqrt(r**2 - np.minimum(centre**2, (0.95 * r) ** 2))
-    off_axis = np.abs(centre) >= 0.009
-    assert np.all(tangent[off_axis] > 0.3)  # the oracle: none of these is antipodal within the cone
-    assert np.all(slopes[off_axis].max(axis=1) > 0.3)
-    assert np.all(slopes[~off_axis].max(axis=1) < 0.2)
-    # the far side near the flanks is 'measured' from flying pixels: the reason the rule is needed
-    flat_far = own.measured[off_axis, 1] & (np.abs(own.contacts[off_axis, 1, 1]) > 0.02)
-    assert flat_far.any()
+    cells = np.array([[i, len(grid.zs) - 2] for i in range(len(grid.xs) - 1)])  # the top row
+    face = FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005)
+    contacts, slopes = contacts_and_slopes(face, cells)
+    x_lo, x_hi = grid.xs[cells[:, 0]], grid.xs[cells[:, 0] + 1]
+    near = np.where(x_lo * x_hi < 0, 0.0, np.minimum(np.abs(x_lo), np.abs(x_hi)))
+    outer = near > 0.02  # the outermost columns, 24.6-34.5 mm off the axis
+    assert outer.sum() == 2
+    for side in (0, 1):
+        y = np.abs(contacts.contacts[outer, side, 1])
+        np.testing.assert_allclose(y, np.sqrt(r**2 - near[outer] ** 2), atol=1.5e-3)  # the chord at the inner edge
+    assert contacts.measured[outer].all()
+    flank = near > 0.014  # and the columns inside them, 14.8-24.6 mm off
+    assert np.all(slopes[flank].max(axis=1) > 0.3)  # past a Panda pad's friction cone (mu 0.3)
+    assert np.all(slopes[~flank].max(axis=1) < 0.3)
+
+
+@pytest.mark.parametrize("seen_top", ["whole", "near half"])
+def test_a_box_cell_seen_only_through_its_top_keeps_its_faces(seen_top):
+    """A box whose side faces are unseen in the top row: its top reaches the faces, or only one.
+
+    The oracle: the faces are flat at ``y = +-w/2``. A whole top reaches both faces; a top seen
+    on its near half reaches the near face and stops at the mid-plane; neither is a section
+    narrower than the box, so the top row keeps the box faces and nothing leans.
+    """
+    rng = np.random.default_rng(8)
+    half = np.array([0.08, 0.03, 0.1])
+    n = 12000
+    low = np.column_stack([rng.uniform(-0.08, 0.08, n), np.full(n, -0.03), rng.uniform(-0.1, 0.085, n)])
+    y_top = rng.uniform(-0.03, 0.03 if seen_top == "whole" else 0.002, n)
+    top = np.column_stack([rng.uniform(-0.08, 0.08, n), y_top, np.full(n, 0.1)])
+    local = np.vstack([low, top]) + rng.normal(0.0, 0.0005, (2 * n, 3))
+    grid = face_grid(2 * half, 0.01)
+    cells = np.array([[i, len(grid.zs) - 2] for i in range(len(grid.xs) - 1)])
+    face = FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005)
+    contacts, slopes = contacts_and_slopes(face, cells)
+    assert not contacts.measured.any()  # no side point in the top row (the faces end 1.5 cm below it)
+    np.testing.assert_array_equal(np.abs(contacts.contacts[:, :, 1]), 0.03)
+    assert np.all(slopes.max(axis=1) < 0.3)
 
 
 def test_the_outer_surface_is_the_median_of_each_cells_outer_layer():
@@ -153,60 +148,3 @@ def test_the_outer_surface_is_the_median_of_each_cells_outer_layer():
             layer = values[values >= anchor - band - 1e-12]
             assert seen[q, side]
             assert surfaces[q, side] == pytest.approx(np.median(layer), abs=1e-12)
-
-
-def numpy_slopes(y, near_rows, centres, cells, pitch_x, pitch_z):
-    """The slopes by whole-array numpy passes: the form the compiled ``_slopes`` replaced (its oracle)."""
-
-    def lean(centre, before, after, pitch):
-        central = (after - before) / (2.0 * pitch)
-        forward = (after - centre) / pitch
-        backward = (centre - before) / pitch
-        slope = np.where(np.isfinite(central), central, np.where(np.isfinite(forward), forward, backward))
-        return np.nan_to_num(np.abs(slope), nan=0.0)
-
-    grid_rows = near_rows + 1
-    inner = y[1:-1][:, grid_rows]  # (n_x, R, 2)
-    along_x = lean(inner, y[:-2][:, grid_rows], y[2:][:, grid_rows], pitch_x)
-    outward = np.abs(inner)
-    crest = np.argmin(np.where(np.isfinite(outward), np.abs(centres)[:, None, None], np.inf), axis=0)
-    has = np.isfinite(outward).any(axis=0)
-    top = np.take_along_axis(outward, crest[None], axis=0)
-    span = np.abs(centres[:, None, None] - centres[crest][None])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        secant = np.where(span > 0.0, 2.0 * (top - outward) / np.where(span > 0.0, span, 1.0), 0.0)
-    secant = np.where(np.isfinite(secant) & has[None], np.maximum(secant, 0.0), 0.0)
-    column = np.arange(outward.shape[0])[:, None, None]
-    right = np.where(column >= crest[None], secant, 0.0)
-    left = np.where(column <= crest[None], secant, 0.0)
-    convex = np.maximum(np.maximum.accumulate(right, axis=0), np.maximum.accumulate(left[::-1], axis=0)[::-1])
-    propagated = np.maximum(along_x, convex)
-    row_of = np.searchsorted(near_rows, cells[:, 1])
-    i, j = cells[:, 0], cells[:, 1] + 1
-    along_z = lean(y[i + 1, j], y[i + 1, j - 1], y[i + 1, j + 1], pitch_z)
-    return np.maximum(propagated[cells[:, 0], row_of], along_z)
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_the_compiled_slopes_are_the_numpy_forms_bit_for_bit(seed):
-    # Random measured surfaces with unmeasured cells (NaN): whole rows, single cells, a crest
-    # tie at +-x, and rows where nothing was seen on one side
-    from service.planner.contacts import _slopes
-
-    rng = np.random.default_rng(seed)
-    n_x, n_z = int(rng.integers(3, 12)), int(rng.integers(3, 20))
-    y = np.full((n_x + 2, n_z + 2, 2), np.nan)
-    inner = rng.normal(0.0, 0.01, (n_x, n_z, 2)) + np.array([-0.03, 0.03])
-    inner[rng.random((n_x, n_z, 2)) < 0.3] = np.nan
-    inner[:, int(rng.integers(n_z)), int(rng.integers(2))] = np.nan  # a row side with nothing measured
-    y[1:-1, 1:-1] = inner
-    pitch_x, pitch_z = float(rng.uniform(0.005, 0.02)), float(rng.uniform(0.005, 0.02))
-    centres = (np.arange(n_x) - 0.5 * (n_x - 1)) * pitch_x  # symmetric: +-x ties for the crest when n_x is even
-    cells = np.argwhere(rng.random((n_x, n_z)) < 0.5)
-    rows = np.unique(cells[:, 1])
-    near_rows = np.unique(np.concatenate([rows - 1, rows, rows + 1]))
-    near_rows = near_rows[(near_rows >= 0) & (near_rows < n_z)]
-    expected = numpy_slopes(y, near_rows, centres, cells, pitch_x, pitch_z)
-    got = _slopes(y, near_rows, centres, cells[:, 0].copy(), cells[:, 1].copy(), pitch_x, pitch_z)
-    np.testing.assert_array_equal(got, expected)
-    assert (expected > 0).any()

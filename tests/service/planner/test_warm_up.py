@@ -13,7 +13,7 @@ CALLED_FROM_KERNELS = {
     "screwmetric.geometry.voxels._sizes",
     "service.planner.contacts.outer_surface",
     "service.planner.contacts._layer_surface",
-    "service.planner.contacts._lean",
+    "service.planner.slopes._lean",
 }
 
 _SCRIPT = """
