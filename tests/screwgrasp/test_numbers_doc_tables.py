@@ -281,6 +281,12 @@ def test_the_sequence_tasks_table_from_hand_written_runs():
     assert "| tumble | 1 | **20/20** | 0: 2, 1: 18 | 0: 2, 1: 18 |" in table
 
 
+def _study_run(seed, tasks, fields, counts):
+    """A study run whose summary gives each task's ``fields`` the ``counts`` (of 20 executed)."""
+    by_task = {t: {**dict(zip(fields, c, strict=True)), "executed": 20} for t, c in zip(tasks, counts, strict=True)}
+    return CommandRun(f"screwgrasp sim run --seed {seed}", 60.0, {"summary": {"by_task": by_task}})
+
+
 def test_the_loaded_tasks_table_says_how_much_room_the_best_baseline_left():
     """Ours against the better baseline, and the most a grasp that never fails could stand above it (by hand)."""
     from screwgrasp.numbers.measurement import room_above
@@ -289,11 +295,7 @@ def test_the_loaded_tasks_table_says_how_much_room_the_best_baseline_left():
     assert room_above(16, 20) == 20.0 and room_above(19, 20) == 5.0 and room_above(0, 0) == 0.0
 
     def run(seed, counts):
-        by_task = {
-            t: {"ours_success": o, "baseline_success": c, "top_down_success": d, "executed": 20}
-            for t, (o, c, d) in zip(LOADED_TASKS, counts, strict=True)
-        }
-        return CommandRun(f"screwgrasp sim run --seed {seed}", 60.0, {"summary": {"by_task": by_task}})
+        return _study_run(seed, LOADED_TASKS, ("ours_success", "baseline_success", "top_down_success"), counts)
 
     # seed 0: pour_heavy 20 vs 16 / 12 (+20, room +20: met); screw_resist 19 vs 17 / 18 (+5, room +10)
     runs = [run(0, ((20, 16, 12), (19, 17, 18), (18, 20, 10))), run(1, ((17, 10, 9), (20, 20, 20), (15, 14, 11)))]
@@ -316,11 +318,8 @@ def test_the_rescore_table_says_how_much_room_the_sampler_left():
     from screwgrasp.numbers.rescore_tables import DECIDING_TASKS, PLAIN_TASKS, RESCORE_MEASUREMENTS
 
     def run(seed, counts):
-        by_task = {
-            t: {"antipodal_scored_success": s, "antipodal_success": a, "ours_success": o, "executed": 20}
-            for t, (s, a, o) in zip((*DECIDING_TASKS, *PLAIN_TASKS), counts, strict=True)
-        }
-        return CommandRun(f"screwgrasp sim run --seed {seed}", 60.0, {"summary": {"by_task": by_task}})
+        fields = ("antipodal_scored_success", "antipodal_success", "ours_success")
+        return _study_run(seed, (*DECIDING_TASKS, *PLAIN_TASKS), fields, counts)
 
     counts = ((20, 18, 20), (20, 10, 20), (16, 16, 17), (19, 15, 16), (20, 18, 20), (17, 18, 18))
     runs = [run(0, counts), run(1, counts)]
