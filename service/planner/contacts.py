@@ -25,8 +25,8 @@ there is the can's top, whose points the rule above leaves out as another face's
 close until they meet the can, and the top's rim says where that is: so where neither side of a
 cell is seen, its points on the top face (within ``band`` of it, not of the ends) give both
 contacts, at ``+-`` the farther side's outermost ``|y|``, when each side holds enough of them for
-its outermost to lie near the edge (``2 w / band`` on a face ``w`` wide, ``2 half_y / band`` a side)
-and lies more than ``band`` inside the box face, the two within ``band`` of each other: a body's
+its outermost to lie near the edge (``2 half_y / band``, ``half_y`` half the jaw side) and lies
+more than ``band`` inside the box face, the two within ``band`` of each other: a body's
 section there, narrower than its box (on a can ``sqrt(r^2 - x^2)`` at the cell's inner edge). A
 box's top reaches its faces, a top seen only in part reaches one face and not the other, a sparse
 top has too few points to say, and strays reach past the faces; each of those keeps the box
