@@ -271,22 +271,11 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     band = layer_band(noise)
     x, y, z = columns(local)
     ci, cj = columns(point_cells)
-    surfaces, seen = _side_surfaces(
-        x,
-        y,
-        z,
-        ci,
-        cj,
-        lookup,
-        n_z,
-        float(half_extents[0]) - band,
-        float(half_extents[2]) - band,
-        band,
-    )
+    x_in, z_in = float(half_extents[0]) - band, float(half_extents[2]) - band  # clear of the other faces
+    surfaces, seen = _side_surfaces(x, y, z, ci, cj, lookup, n_z, x_in, z_in, band)
     unseen = np.asarray(~seen.any(axis=1), dtype=np.bool_)
     if unseen.any():  # neither side seen: the top face may still say where the body is (module docstring)
-        x_in = float(half_extents[0]) - band
-        on_top = (np.abs(x) < x_in) & (z >= float(half_extents[2]) - band)
+        on_top = (np.abs(x) < x_in) & (z >= z_in)
         query = np.where(on_top, lookup[ci * n_z + cj], -1)
         reach, found = _top_section(y, query, unseen, half_y, band)
         surfaces[found], seen[found] = reach[found, None], True
