@@ -10,7 +10,8 @@ outer surface is there:
   those within ``band`` of the box's other faces (the top, the bottom, the +-x ends: their points
   project into the border cells but are not what the finger touches), are ranked by how far out
   they are, ``o = -+y``;
-* ``o_10`` is the 10th percentile from the outside (the outermost strays and noise tail skip it);
+* ``o_10`` is the 10th percentile from the outside (the outermost strays and noise tail skip it),
+  but never the outermost point of a side with more than one (:func:`anchor_rank`);
 * the surface is the median ``o`` of the points at least as far out as ``o_10 - band``, with
   ``band = max(BAND_MIN, BAND_SIGMAS * noise)``: the outer layer of points, so a top face's points
   that also project into a cell of the top row barely move it, and the median of a noisy layer
@@ -53,8 +54,10 @@ Array = NDArray[np.float64]
 BAND_MIN = 0.004
 #: ... or this many noise standard deviations.
 BAND_SIGMAS = 3.0
-#: Fraction of a cell's points (from the outside) that may lie beyond the layer's anchor.
+#: Fraction of a cell's points (from the outside) that may lie beyond the layer's anchor ...
 OUTER_FRACTION = 0.1
+#: ... and how many at least, of a group with more points than that (:func:`anchor_rank`).
+OUTER_SKIP = 1
 #: Points a side of a cell needs for a measured contact.
 MIN_POINTS = 3
 
@@ -104,10 +107,23 @@ class FaceCloud(NamedTuple):
 
 
 @compiled
+def anchor_rank(n: int) -> int:  # pragma: no cover - compiled
+    """How many of a group's ``n >= 1`` points lie beyond its layer's anchor, counted from the outside.
+
+    ``floor(OUTER_FRACTION (n - 1))``, but at least :data:`OUTER_SKIP` (and at most ``n - 1``):
+    below 11 points the 10th percentile from the outside is the outermost point itself, and a
+    single stray there (a flying pixel at a can's silhouette, 6 mm outside the flank it lies by)
+    would make the layer of itself alone. One point skipped moves a face's anchor about one noise
+    sigma in, and the layer's median, reaching ``band`` further in, hardly at all.
+    """
+    return min(n - 1, max(OUTER_SKIP, int(np.floor(OUTER_FRACTION * (n - 1)))))
+
+
+@compiled
 def outer_surface(ordered: Array, band: float) -> tuple[float, float]:  # pragma: no cover - compiled
     """The rule of the module docstring on a group's outward distances sorted in ascending order.
 
-    The anchor is the :data:`OUTER_FRACTION` point from the outside, the layer the points at least
+    The anchor is the :func:`anchor_rank`-th point from the outside, the layer the points at least
     as far out as the anchor less ``band``, the surface the layer's median outward distance. The
     cells' compiled kernel (:func:`_layer_surface`) measures the same rule on many groups at once.
 
@@ -121,7 +137,7 @@ def outer_surface(ordered: Array, band: float) -> tuple[float, float]:  # pragma
         must be to lie in the layer.
     """
     n = ordered.shape[0]
-    floor = ordered[n - 1 - int(np.floor(OUTER_FRACTION * (n - 1)))] - band
+    floor = ordered[n - 1 - anchor_rank(n)] - band
     first = n - 1
     while first > 0 and ordered[first - 1] >= floor:
         first -= 1
@@ -136,7 +152,7 @@ def _layer_surface(v: Array, g: int, band: float) -> float:  # pragma: no cover 
     """The surface of one group from its points' ``v = -outward`` (sorted here, in place).
 
     ``v`` is ordered by the key ``g * 4 + v`` (outermost first; ``v`` lies in (-1, 0] m, so the
-    key orders like ``(group, v)``); the anchor is the :data:`OUTER_FRACTION` point, the layer the
+    key orders like ``(group, v)``); the anchor is the :func:`anchor_rank`-th point, the layer the
     points whose key is at most the anchor's plus ``band``, and the surface the median of the
     layer, as an outward distance. ``v`` holds at least one point.
     """
@@ -150,7 +166,7 @@ def _layer_surface(v: Array, g: int, band: float) -> float:  # pragma: no cover 
             v[j + 1] = x
     else:
         v.sort()  # in place; g * 4 + v is then in order too (adding a constant keeps the order)
-    limit = g * 4.0 + v[int(np.floor(OUTER_FRACTION * (n - 1)))] + band
+    limit = g * 4.0 + v[anchor_rank(n)] + band
     layer = 0
     while layer < n and g * 4.0 + v[layer] <= limit:
         layer += 1

@@ -13,9 +13,9 @@ axis, ``z`` the approach):
    meets the outer surface of the slab's points between the fingers on its side: for the
    ``+y`` pad the points ranked by ``o = y``, for the ``-y`` pad by ``o = -y``, measured as the
    plan's contacts are (:func:`~service.planner.contacts.outer_surface`: the 10th percentile from
-   the outside, the median of the layer ``band`` deep below it). The contact is the layer's
-   centroid in ``x, z`` on that surface. Fewer than :data:`MIN_POINTS` points between the fingers:
-   ``no_contact``.
+   the outside, never the outermost point of a few, the median of the layer ``band`` deep below
+   it). The contact is the layer's centroid in ``x, z`` on that surface. Fewer than
+   :data:`MIN_POINTS` points between the fingers: ``no_contact``.
 2. **Normals.** The cloud's surface normal at each contact: the plane fitted to the kept points
    within :data:`NORMAL_RADIUS` (the smallest principal axis of their covariance, the local fit
    open3d's ``estimate_normals`` makes at every point; here only at two points a candidate),

@@ -98,6 +98,38 @@ def test_a_cans_flank_whose_sides_are_unseen_is_measured_on_its_top_and_leans():
     assert np.all(slopes[~flank].max(axis=1) < 0.3)
 
 
+def test_a_flying_pixel_beyond_a_sparse_flank_does_not_pass_for_its_surface():
+    """A can's flank seen nearly edge-on: a handful of points on the circle and one flying pixel.
+
+    The case of a D415 capture (``tomato_soup_can-pivot_wall-1-01``): a cell 21-30 mm off the axis
+    of a 33.5 mm can, six points on its wall and one at the silhouette, 34 mm out, the other side
+    unseen. The 10th percentile of seven points is the outermost, the stray, and the layer within
+    a band of it held the stray alone: the fingers were planned 68 mm apart where the can is 45 mm
+    wide. The oracle is the circle: the contact lies on the chord ``sqrt(r^2 - x^2)`` over the
+    cell's points, within the noise, on both sides (the unseen one mirrored).
+    """
+    rng = np.random.default_rng(11)
+    r, h, sigma = 0.0335, 0.1, 0.0007
+    half = np.array([r, r, h / 2])
+    grid = face_grid(2 * half, 0.01)
+    i = int(np.searchsorted(grid.xs, 0.025)) - 1  # the column 20-30 mm off the axis
+    j = (len(grid.zs) - 1) // 2
+    x_in = r - 0.004  # the band: points nearer the end faces do not count
+    x = rng.uniform(grid.xs[i] + 0.001, min(grid.xs[i + 1], x_in) - 0.001, 6)
+    wall = np.column_stack([x, np.sqrt(r**2 - x**2), np.full(6, grid.zs[j] + 0.005)])
+    wall += rng.normal(0.0, sigma, wall.shape)
+    stray = np.array([[0.026, 0.034, grid.zs[j] + 0.004]])  # between the silhouette and the background
+    far = np.array([[0.024, -np.sqrt(r**2 - 0.024**2), grid.zs[j] + 0.006]])  # one point: that side unseen
+    local = np.vstack([wall, stray, far])
+    face = FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, sigma)
+    result = cell_contacts(face, np.array([[i, j]]))
+    chord = np.sqrt(r**2 - x**2)
+    assert result.measured[0].tolist() == [False, True]
+    assert chord.min() - 3 * sigma < result.contacts[0, 1, 1] < chord.max() + 3 * sigma
+    assert result.contacts[0, 0, 1] == -result.contacts[0, 1, 1]
+    assert result.widths[0] < 2 * 0.029  # not the stray's 68 mm: inside a 58 mm chord
+
+
 @pytest.mark.parametrize("seen_top", ["whole", "near half"])
 def test_a_box_cell_seen_only_through_its_top_keeps_its_faces(seen_top):
     """A box whose side faces are unseen in the top row: its top reaches the faces, or only one.
@@ -123,7 +155,7 @@ def test_a_box_cell_seen_only_through_its_top_keeps_its_faces(seen_top):
 
 
 def test_the_outer_surface_is_the_median_of_each_cells_outer_layer():
-    from service.planner.contacts import MIN_POINTS, OUTER_FRACTION, _side_surfaces
+    from service.planner.contacts import MIN_POINTS, OUTER_FRACTION, OUTER_SKIP, _side_surfaces
 
     rng = np.random.default_rng(6)
     n, n_x, n_z, band = 300, 8, 4, 0.004  # a few points a bucket: some sides go unmeasured
@@ -144,7 +176,8 @@ def test_the_outer_surface_is_the_median_of_each_cells_outer_layer():
             if values.size < MIN_POINTS:
                 assert not seen[q, side] and np.isnan(surfaces[q, side])
                 continue
-            anchor = values[int(np.floor(OUTER_FRACTION * (values.size - 1)))]
+            skip = min(values.size - 1, max(OUTER_SKIP, int(np.floor(OUTER_FRACTION * (values.size - 1)))))
+            anchor = values[skip]
             layer = values[values >= anchor - band - 1e-12]
             assert seen[q, side]
             assert surfaces[q, side] == pytest.approx(np.median(layer), abs=1e-12)

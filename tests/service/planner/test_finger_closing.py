@@ -6,7 +6,7 @@ from scipy.spatial import cKDTree
 
 from screwmetric.compiled import columns
 from screwmetric.geometry.se3 import invert, transform_points
-from service.planner.contacts import MIN_POINTS, OUTER_FRACTION, outer_surface
+from service.planner.contacts import MIN_POINTS, OUTER_FRACTION, OUTER_SKIP, outer_surface
 from service.planner.finger_closing import _close_sides, _group_hits, surface_normals
 from service.planner.gripper import PANDA, hand_bounds, hand_boxes, points_in_hand
 
@@ -30,7 +30,8 @@ def _random_pose(rng):
 def _numpy_side(outward, band):
     """The outer-layer rule as whole-array numpy: surface, layer mask, 3rd outermost point."""
     ordered = np.sort(outward)[::-1]  # outermost first
-    anchor = ordered[int(np.floor(OUTER_FRACTION * (ordered.shape[0] - 1)))]
+    n = ordered.shape[0]
+    anchor = ordered[min(n - 1, max(OUTER_SKIP, int(np.floor(OUTER_FRACTION * (n - 1)))))]
     layer = outward >= anchor - band
     third = float(ordered[MIN_POINTS - 1]) if ordered.shape[0] >= MIN_POINTS else np.nan
     return float(np.median(outward[layer])), layer, third

@@ -11,6 +11,7 @@ CALLED_FROM_KERNELS = {
     "screwmetric.geometry.voxels._occupied",
     "screwmetric.geometry.voxels._neighbours",
     "screwmetric.geometry.voxels._sizes",
+    "service.planner.contacts.anchor_rank",
     "service.planner.contacts.outer_surface",
     "service.planner.contacts._layer_surface",
     "service.planner.slopes._lean",
