@@ -9,6 +9,7 @@ to the joints of :class:`~sim_harness.joints.PandaJoints`. Targets are TCP poses
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,10 @@ class PandaKinematics(PandaJoints):
         super().__init__(scene)
         self._ik_range = [u - lo for lo, u in zip(self._movable_lower, self._movable_upper, strict=True)]
         self._rng = np.random.default_rng(0)
+
+    def reseed(self, seed: int | Sequence[int]) -> None:
+        """Start the IK's restart generator afresh from ``seed`` (a study seeds it per trial)."""
+        self._rng = np.random.default_rng(seed)
 
     def ik_solution(
         self,

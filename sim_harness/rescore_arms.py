@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import time
-import zlib
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -42,6 +41,7 @@ from sim_harness.objects import ObjectSpec
 from sim_harness.panda import MAX_OPENING, OPENING_CLEARANCE
 from sim_harness.robot import PandaRobot
 from sim_harness.scene import Scene
+from sim_harness.streams import trial_key
 from sim_harness.tasks import Task
 
 #: The arms this module runs.
@@ -220,7 +220,7 @@ class RescoreArms:
         """
         if not self.arms:
             return ArmResults()
-        rng = np.random.default_rng([self.seed, zlib.crc32(trial_id.encode())])
+        rng = np.random.default_rng([self.seed, trial_key(trial_id)])
         grasps = self.sampler.sample(cloud.points, rng)
         info: dict[str, Any] = {"grasps": len(grasps), "points": grasps.points, "sample_ms": grasps.sample_ms}
         outcomes: dict[str, dict[str, Any]] = {}

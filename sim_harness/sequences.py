@@ -259,6 +259,7 @@ def run_sequence(
 def sequence_trial(study: Study, scene: Scene, robot: PandaRobot, spec: ObjectSpec, name: str, i: int) -> TrialRecord:
     """One sequence task (:mod:`sim_harness.sequences`); its outcome goes to ``sequences/ID.json``."""
     trial_id = f"{spec.name}-{name}-{study.config.seed}-{i:02d}"
+    study.begin_trial(robot, trial_id)
     cloud, box = study._place(scene, robot, spec)
     latest, plan_ms = [cloud], []
 

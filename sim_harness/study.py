@@ -25,6 +25,8 @@ the object's true box (:func:`~sim_harness.ground_truth.true_object_box`, from t
 pose and the object's geometry), the same for ours and the baseline, so that the harness does no
 perception of its own and a noisy cloud cannot move the task.
 
+Each trial draws from its own random streams (:mod:`sim_harness.streams`, :meth:`Study.begin_trial`).
+
 Every trial writes ``OUT/trials/<trial_id>.json`` (format ``screwgrasp.trial``; ``meta`` holds the
 outcomes, ``meta.success`` ours, ``meta.sensor`` the sensor model). ``OUT/summary.json`` and
 ``OUT/summary.md`` give success per task and object for both (:mod:`sim_harness.summary`).
@@ -53,7 +55,7 @@ from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_task, first_fea
 from sim_harness.ground_truth import true_object_box
 from sim_harness.loaded_tasks import LOADED_TASKS, hand_contact, loaded_task
 from sim_harness.loaded_tasks import eligible as loaded_eligible
-from sim_harness.objects import CATALOGUE, ObjectSpec
+from sim_harness.objects import ObjectSpec
 from sim_harness.panda import MAX_OPENING
 from sim_harness.recording import StudyRecording
 from sim_harness.rescore_arms import ArmResults, RescoreArms, baseline_arms, sized_for
@@ -62,7 +64,8 @@ from sim_harness.scene import DEFAULT_OBJECT_XY, SETTLE_STEPS, Scene
 from sim_harness.sensor import sensor_model
 from sim_harness.sequences import SEQUENCE_TASKS, sequence_trial
 from sim_harness.sequences import eligible as sequence_eligible
-from sim_harness.study_config import EXECUTED_TASKS, StudyConfig
+from sim_harness.streams import IK_STREAM, trial_key, trial_streams
+from sim_harness.study_config import EXECUTED_TASKS, StudyConfig, study_objects
 from sim_harness.summary import StudySummary, TrialRecord, progress_line, summarise, to_markdown
 from sim_harness.tasks import Task, make_task
 
@@ -102,17 +105,6 @@ class PlanClient(Protocol):
     ) -> PlanResult:
         """Plan grasps of a cloud for a task screw (or a sequence: ``screws``)."""
         ...
-
-
-def study_objects(n: int | None = None) -> list[ObjectSpec]:
-    """The first ``n`` objects of the catalogue, boxes, cylinders and models interleaved."""
-    groups = [[o for o in CATALOGUE if o.kind == kind] for kind in ("box", "cylinder", "urdf")]
-    order: list[ObjectSpec] = []
-    while any(groups):
-        for g in groups:
-            if g:
-                order.append(g.pop(0))
-    return order[: len(order) if n is None else n]
 
 
 def eligible(spec: ObjectSpec, task: str, kinds: tuple[str, ...] | None = None) -> bool:
@@ -160,13 +152,15 @@ class Study:
         self.config = config or StudyConfig()
         self.recording = recording
         self.progress = progress or (lambda line: None)
-        self.rng = np.random.default_rng(self.config.seed)
         self.camera = CameraConfig(sensor=sensor_model(self.config.sensor))
-        # The sensor's draws come from their own stream, so the placements and screws of a seed
-        # are the same whatever the sensor.
-        self.sensor_rng = np.random.default_rng([self.config.seed, 415])
+        self.rng, self.sensor_rng = trial_streams(self.config.seed, "")
         cfg = self.config
         self.arms = RescoreArms(client, cfg.arms or (), cfg.seed, turn_segments=cfg.turn_segments)
+
+    def begin_trial(self, robot: PandaRobot, trial_id: str) -> None:
+        """Give trial ``trial_id`` its own streams (:func:`trial_streams`) and the IK its own restarts."""
+        self.rng, self.sensor_rng = trial_streams(self.config.seed, trial_id)
+        robot.reseed([self.config.seed, trial_key(trial_id), IK_STREAM])
 
     # --- one object on the table -------------------------------------------------------------
     def _spawn(self, scene: Scene, robot: PandaRobot, spec: ObjectSpec) -> None:
@@ -366,6 +360,7 @@ class Study:
             robot = PandaRobot(scene)
             if "random" in cfg.tasks and cfg.screws > 0:
                 for spec in study_objects(cfg.objects):
+                    self.begin_trial(robot, f"{spec.name}-random-{cfg.seed}")  # one placement, its screws
                     cloud, box = self._place(scene, robot, spec)
                     for j in range(cfg.screws):
                         task = make_task("random", box, rng=self.rng)
@@ -378,6 +373,7 @@ class Study:
                 for i in range(cfg.task_trials if pool else 0):  # object kinds may leave a task no object
                     spec = pool[i % len(pool)]
                     trial_id = f"{spec.name}-{name}-{cfg.seed}-{i:02d}"
+                    self.begin_trial(robot, trial_id)
                     try:
                         cloud, task, told = self._place_task(scene, robot, spec, name)
                     except ScrewGraspError as exc:  # e.g. no view saw the object: this trial fails, not the study

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from screwmetric.errors import InvalidInputError
+from sim_harness.objects import CATALOGUE, ObjectSpec
 
 #: The single executed tasks (:mod:`sim_harness.tasks`).
 EXECUTED_TASKS = ("pivot", "pour", "screw")
@@ -86,3 +87,14 @@ class StudyConfig:
             raise InvalidInputError(
                 f"unknown task {', '.join(map(repr, unknown))}; use some of {', '.join(known)}", field="tasks"
             )
+
+
+def study_objects(n: int | None = None) -> list[ObjectSpec]:
+    """The first ``n`` objects of the catalogue, boxes, cylinders and models interleaved."""
+    groups = [[o for o in CATALOGUE if o.kind == kind] for kind in ("box", "cylinder", "urdf")]
+    order: list[ObjectSpec] = []
+    while any(groups):
+        for g in groups:
+            if g:
+                order.append(g.pop(0))
+    return order[: len(order) if n is None else n]

@@ -216,3 +216,29 @@ def test_our_plan_sends_the_turn_as_equal_screws_and_the_baselines_the_one(tmp_p
         np.testing.assert_allclose(screw["axis"], task.axis, atol=1e-12)
         np.testing.assert_allclose(screw["point"], task.point, atol=1e-12)
         np.testing.assert_allclose([p for p, _ in screw["env_contacts"]], task.env_points, atol=1e-9)
+
+
+def test_a_trials_scene_and_capture_do_not_depend_on_what_ran_before_it(tmp_path):
+    """Each trial draws from its own streams (sim_harness.streams): the same trial, the same cloud.
+
+    Between two captures of one trial id, another trial is placed and captured and the IK is sent
+    through its random restarts (an unreachable pose): the draws of one shared generator would move
+    the second capture's placement, noise and camera. The oracle is the first capture itself.
+    """
+    study = Study(client=None, out=tmp_path, config=StudyConfig(views=2, seed=9))  # type: ignore[arg-type]
+    spec, other = get_object("cracker_box"), get_object("soda_can")
+    with Scene() as scene:
+        robot = PandaRobot(scene)
+        study.begin_trial(robot, "cracker_box-pivot-9-00")
+        first, _ = study._place(scene, robot, spec)
+        study.begin_trial(robot, "soda_can-pour-9-00")
+        study._place(scene, robot, other)
+        unreachable = np.eye(4)
+        unreachable[:3, 3] = (2.0, 0.0, 0.5)
+        assert not robot.ik_solution(unreachable).success
+        study.begin_trial(robot, "cracker_box-pivot-9-00")
+        again, _ = study._place(scene, robot, spec)
+        study.begin_trial(robot, "cracker_box-pivot-9-01")
+        next_one, _ = study._place(scene, robot, spec)
+    np.testing.assert_array_equal(again.points, first.points)
+    assert next_one.points.shape != first.points.shape or not np.array_equal(next_one.points, first.points)
