@@ -1,4 +1,4 @@
-"""What a simulated study runs (:class:`StudyConfig`): objects, screws, tasks, sensor, re-rank, arms."""
+"""What a simulated study runs (:class:`StudyConfig`): objects (in their order), screws, tasks, sensor, arms."""
 
 from __future__ import annotations
 
