@@ -37,3 +37,8 @@ def trial_streams(seed: int, trial_id: str) -> tuple[np.random.Generator, np.ran
         np.random.default_rng([seed, key, PLACEMENT_STREAM]),
         np.random.default_rng([seed, key, SENSOR_STREAM]),
     )
+
+
+def ik_seed(seed: int, trial_id: str) -> list[int]:
+    """The seed of trial ``trial_id``'s IK restarts (``PandaKinematics.reseed``): ``[seed, key, IK_STREAM]``."""
+    return [seed, trial_key(trial_id), IK_STREAM]

@@ -64,7 +64,7 @@ from sim_harness.scene import DEFAULT_OBJECT_XY, SETTLE_STEPS, Scene
 from sim_harness.sensor import sensor_model
 from sim_harness.sequences import SEQUENCE_TASKS, sequence_trial
 from sim_harness.sequences import eligible as sequence_eligible
-from sim_harness.streams import IK_STREAM, trial_key, trial_streams
+from sim_harness.streams import ik_seed, trial_streams
 from sim_harness.study_config import EXECUTED_TASKS, StudyConfig, study_objects
 from sim_harness.summary import StudySummary, TrialRecord, progress_line, summarise, to_markdown
 from sim_harness.tasks import Task, make_task
@@ -160,7 +160,7 @@ class Study:
     def begin_trial(self, robot: PandaRobot, trial_id: str) -> None:
         """Give trial ``trial_id`` its own streams (:func:`trial_streams`) and the IK its own restarts."""
         self.rng, self.sensor_rng = trial_streams(self.config.seed, trial_id)
-        robot.reseed([self.config.seed, trial_key(trial_id), IK_STREAM])
+        robot.reseed(ik_seed(self.config.seed, trial_id))
 
     # --- one object on the table -------------------------------------------------------------
     def _spawn(self, scene: Scene, robot: PandaRobot, spec: ObjectSpec) -> None:
