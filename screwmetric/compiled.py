@@ -14,9 +14,10 @@ kernel against the content of its own file only, and a kernel's machine code inc
 it calls: edit a kernel in ``contacts.py`` and the cached ``finger_closing.py`` kernel that calls it
 would load unchanged, running the old rule (it did: in the development checkout, whose cache
 predated the change, ``/v1/score``'s finger closing kept the layer anchor that ``contacts.py`` had
-replaced the day before, while a fresh clone compiled the new one). So :func:`compiled` caches such a kernel in a directory named by a
-digest of its own file and of every kernel it calls from another module (theirs in turn,
-:func:`source_digest`): a changed callee is a new directory, and the kernel compiles afresh.
+replaced the day before, while a fresh clone compiled the new one). So :func:`compiled` caches
+such a kernel in a directory named by a digest of its own file and of every kernel it calls from
+another module (theirs in turn, :func:`source_digest`): a changed callee is a new directory, and
+the kernel compiles afresh.
 Kernels that call none keep numba's own cache and check.
 """
 

@@ -31,7 +31,12 @@ more than ``band`` inside the box face, the two within ``band`` of each other: a
 section there, narrower than its box (on a can ``sqrt(r^2 - x^2)`` at the cell's inner edge). A
 box's top reaches its faces, a top seen only in part reaches one face and not the other, a sparse
 top has too few points to say, and strays reach past the faces; each of those keeps the box
-faces. The contact normals stay the box's
+faces. Where the top does not say either, a cell whose sides hold a point or two, none within
+``band`` of the box faces, is a body's **flank** seen edge-on (``CellContacts.flank``): the
+surface there is inside the box and leans away from the jaws by all that was seen of it (a cup's
+outer column 21-32 mm off its axis, three points 8-12 mm inside its box), too sparse to measure;
+:func:`~service.planner.slopes.contacts_and_slopes` gives it no footing. A face has its points at
+the face, so a sparse cell of a box is no flank. The contact normals stay the box's
 (``+-y``): the fingers' pads are parallel. A noisy face is a layer a few sigma thick: the open
 fingers must pass outside all of it, not just outside its centre, which :class:`SurfaceEnvelope`
 measures over a finger's footprint
@@ -74,10 +79,14 @@ class CellContacts(NamedTuple):
         contacts: ``(c_1, c_2)`` per cell, shape (M, 2, 3), metres: x and z at the cell centre,
             y on the measured surface (or the box face).
         measured: Whether each contact came from the cloud, shape (M, 2).
+        flank: Whether the cell is a body's flank seen edge-on, shape (M,): neither side
+            measured, yet every point on its sides lies more than the layer band inside the box
+            faces (module docstring). Its contacts are the box faces', where the body is not.
     """
 
     contacts: Array
     measured: NDArray[np.bool_]
+    flank: NDArray[np.bool_]
 
     @property
     def widths(self) -> Array:
@@ -186,13 +195,17 @@ def _side_surfaces(
     x_in: float,
     z_in: float,
     band: float,
-) -> tuple[Array, NDArray[np.bool_]]:  # pragma: no cover - compiled
+) -> tuple[Array, NDArray[np.bool_], Array]:  # pragma: no cover - compiled
     """Both sides' outer surfaces of the queried cells, shapes (M, 2) (side 0: ``y < 0``).
 
     A point counts for the query ``lookup[ci * n_z + cj]`` (``-1``: none) when it lies within
     ``x_in`` and ``z_in`` of the mid-plane's centre (away from the other faces), on its side of
     the jaw plane, at ``|y|`` out. Each (query, side) is a bucket, filled in two passes over the
     points, and measured by :func:`_layer_surface` (the query's index is the group).
+
+    Returns:
+        ``(surfaces, seen, outermost)``: the surfaces (NaN where unseen), whether each side holds
+        :data:`MIN_POINTS`, and each bucket's outermost ``|y|`` (0 where it holds no point).
     """
     m = int(lookup.max()) + 1
     bucket = np.empty(x.shape[0], np.int64)
@@ -211,11 +224,13 @@ def _side_surfaces(
     starts = np.cumsum(counts)
     fill = starts[:-1].copy()
     values = np.empty(starts[-1])
+    outermost = np.zeros((m, 2))
     for k in range(x.shape[0]):
         b = bucket[k]
         if b >= 0:
             values[fill[b]] = -abs(y[k])
             fill[b] += 1
+            outermost[b // 2, b % 2] = max(outermost[b // 2, b % 2], abs(y[k]))
     surfaces = np.full((m, 2), np.nan)
     seen = np.zeros((m, 2), np.bool_)
     for q in range(m):
@@ -224,7 +239,7 @@ def _side_surfaces(
             if n >= MIN_POINTS:
                 surfaces[q, side] = _layer_surface(values[a : a + n], q, band)
                 seen[q, side] = True
-    return surfaces, seen
+    return surfaces, seen, outermost
 
 
 def _top_section(
@@ -281,20 +296,24 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     contacts[:, 0, 1], contacts[:, 1, 1] = -half_y, half_y
     measured = np.zeros((m, 2), dtype=bool)
     if m == 0 or local.shape[0] == 0:
-        return CellContacts(contacts, measured)
+        return CellContacts(contacts, measured, np.zeros(m, dtype=bool))
     lookup = np.full((xs.shape[0] - 1) * n_z, -1, dtype=np.int64)
     lookup[cells[:, 0] * n_z + cells[:, 1]] = np.arange(m)
     band = layer_band(noise)
     x, y, z = columns(local)
     ci, cj = columns(point_cells)
     x_in, z_in = float(half_extents[0]) - band, float(half_extents[2]) - band  # clear of the other faces
-    surfaces, seen = _side_surfaces(x, y, z, ci, cj, lookup, n_z, x_in, z_in, band)
+    surfaces, seen, outermost = _side_surfaces(x, y, z, ci, cj, lookup, n_z, x_in, z_in, band)
     unseen = np.asarray(~seen.any(axis=1), dtype=np.bool_)
+    flank = np.zeros(m, dtype=bool)
     if unseen.any():  # neither side seen: the top face may still say where the body is (module docstring)
         on_top = (np.abs(x) < x_in) & (z >= z_in)
         query = np.where(on_top, lookup[ci * n_z + cj], -1)
         reach, found = _top_section(y, query, unseen, half_y, band)
         surfaces[found], seen[found] = reach[found, None], True
+        # ... and where it does not, a few side points all well inside the faces are a flank seen edge-on
+        reach_in = outermost.max(axis=1)
+        flank = unseen & ~found & (reach_in > 0.0) & (reach_in < half_y - band)
     for side, sign in ((0, -1.0), (1, 1.0)):
         ok = seen[:, side]
         contacts[ok, side, 1] = sign * np.minimum(surfaces[ok, side], half_y + band)
@@ -302,4 +321,4 @@ def cell_contacts(face: FaceCloud, cells: NDArray[np.int64]) -> CellContacts:
     for side in (0, 1):  # one side seen: the other is its mirror
         mirror = ~measured[:, side] & measured[:, 1 - side]
         contacts[mirror, side, 1] = -contacts[mirror, 1 - side, 1]
-    return CellContacts(contacts, measured)
+    return CellContacts(contacts, measured, flank)

@@ -103,6 +103,9 @@ def contacts_and_slopes(face: FaceCloud, cells: NDArray[np.int64]) -> tuple[Cell
       its secant from the crest). A depth camera sees a can's flank edge-on, and there its few
       points (flying pixels at the silhouette, mixed with the background) can pass for a flat
       face; the cells between it and the crest, seen face-on, say how steep the flank is.
+    * A flank with too few points to measure (:attr:`~service.planner.contacts.CellContacts.flank`:
+      neither side measured, its few side points all more than a band inside the box faces) leans
+      without bound: the pads have no surface there to hold on, only the box's guess.
 
     Args:
         face: The cloud on the face pair's grid.
@@ -136,4 +139,6 @@ def contacts_and_slopes(face: FaceCloud, cells: NDArray[np.int64]) -> tuple[Cell
     slopes = _slopes(y, near_rows, centres, ci, cj, pitch_x, pitch_z)
     row_of = np.searchsorted(near_rows, cells[:, 1])
     index = cells[:, 0] * near_rows.shape[0] + row_of  # row in ``query`` (meshgrid order: x major)
-    return CellContacts(measured.contacts[index], measured.measured[index]), slopes
+    flank = measured.flank[index]
+    slopes[flank] = np.inf  # a flank seen edge-on: leaning away from the jaws by all that was seen of it
+    return CellContacts(measured.contacts[index], measured.measured[index], flank), slopes

@@ -253,7 +253,8 @@ class PoseChecks:
         centres: Grasp centres tried: the occupied cells at or above the region's cut
             (``heuristic="cells"``), or the region points drawn (``"random"``).
         steep: Of them, those where the measured surface leans past the pads' friction cone
-            (``atan(mu)``) against the jaws: no approach is tried there.
+            (``atan(mu)``) against the jaws, or is a flank seen edge-on, too sparse to measure
+            (``CellContacts.flank``): no approach is tried there.
         candidates: ``(centres - steep) x 3`` centre and approach pairs checked.
         too_wide: The opening the fingers need past the measured surface exceeds the hand's.
         too_deep: The fingers do not reach the grasp centre through that face.

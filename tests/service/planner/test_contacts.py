@@ -166,13 +166,14 @@ def test_the_outer_surface_is_the_median_of_each_cells_outer_layer():
     queried = rng.permutation(n_x * n_z)[:25]  # 7 cells not asked for
     lookup[queried] = np.arange(queried.shape[0])
     x_in, z_in = 0.045, 0.045  # points nearer the other faces do not count
-    surfaces, seen = _side_surfaces(x, y, z, ci, cj, lookup, n_z, x_in, z_in, band)
+    surfaces, seen, outermost = _side_surfaces(x, y, z, ci, cj, lookup, n_z, x_in, z_in, band)
     assert surfaces.shape == (queried.shape[0], 2) and seen.any() and not seen.all()
     inside = (np.abs(x) < x_in) & (np.abs(z) < z_in)
     for q, cell in enumerate(queried):
         mine = inside & (ci * n_z + cj == cell)
         for side, on_side in ((0, y < 0.0), (1, y > 0.0)):
             values = np.sort(np.abs(y[mine & on_side]))[::-1]  # outermost first
+            assert outermost[q, side] == (values[0] if values.size else 0.0)
             if values.size < MIN_POINTS:
                 assert not seen[q, side] and np.isnan(surfaces[q, side])
                 continue

@@ -127,3 +127,69 @@ def test_the_compiled_slopes_are_the_numpy_forms_bit_for_bit(seed):
     got = _slopes(y, near_rows, centres, cells[:, 0].copy(), cells[:, 1].copy(), pitch_x, pitch_z)
     np.testing.assert_array_equal(got, expected)
     assert (expected > 0).any()
+
+
+def _cup_row(rng, r, sparse_x, sparse_sides, sigma=0.0007):
+    """A 65 mm cup's mid-height row seen face-on within 20 mm of its axis, plus a few sparse points.
+
+    Both walls are seen densely for ``|x| < 20 mm``; ``sparse_x`` and ``sparse_sides`` (+-1) put
+    single points on the circle farther out (the flank, seen edge-on by every view).
+    """
+    n = 6000
+    x = rng.uniform(-0.020, 0.020, n)
+    side = rng.choice([-1.0, 1.0], n)
+    wall = np.column_stack([x, side * np.sqrt(r**2 - x**2), rng.uniform(-0.03, 0.03, n)])
+    xs = np.asarray(sparse_x)
+    sparse = np.column_stack([xs, np.asarray(sparse_sides) * np.sqrt(r**2 - xs**2), np.zeros(xs.shape[0])])
+    return np.vstack([wall, sparse]) + rng.normal(0.0, sigma, (n + xs.shape[0], 3))
+
+
+def test_a_flank_seen_edge_on_with_too_few_points_to_measure_is_not_grasped():
+    """The D415 case ``cup_large-screw_resist-1-10``: a cup's outer column held 3 points on its sides.
+
+    Two on one side and one on the other, fewer than a side needs to be measured, so the cell took
+    the box faces (65 mm apart where the cup's chord is under 40 mm), nothing leaned (the row's
+    secants from the crest to the last measured column read 0.3), and the fingers, closing 27 mm
+    off the axis, pushed the cup out of the jaws. The oracle is the circle: the points' tangents
+    ``x / sqrt(r^2 - x^2)`` lean past the pads' friction (0.5) at every one of them, so the cell
+    is a flank the pads cannot hold; the columns seen face-on keep their measured contacts.
+    """
+    rng = np.random.default_rng(12)
+    r, mu = 0.0325, 0.5
+    half = np.array([r, r, 0.034])
+    grid = face_grid(2 * half, 0.0106)
+    i = len(grid.xs) - 2  # the outer column, about 21-32 mm off the axis
+    j = (len(grid.zs) - 1) // 2
+    sparse_x = [0.0226, 0.0262, 0.0246]
+    assert all(x / np.sqrt(r**2 - x**2) > mu for x in sparse_x)  # the oracle: too steep for the pads
+    local = _cup_row(rng, r, sparse_x, [1.0, 1.0, -1.0])
+    face = FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0007)
+    cells = np.array([[k, j] for k in range(len(grid.xs) - 1)])
+    contacts, slopes = contacts_and_slopes(face, cells)
+    assert slopes[i].min() > mu
+    assert contacts.flank.tolist() == [k == i for k in range(len(grid.xs) - 1)]
+    inner = np.abs(0.5 * (grid.xs[:-1] + grid.xs[1:])) < 0.02
+    assert contacts.measured[inner].all() and not contacts.flank[inner].any()
+
+
+@pytest.mark.parametrize("points", [0, 1, 2])
+def test_a_boxs_sparse_cell_at_its_faces_is_no_flank(points):
+    """A box seen sparsely: a cell with fewer than three points a side, on the faces, or none.
+
+    The oracle: the faces are flat at ``y = +-w/2``; points on them are where the fingers close, so
+    the cell keeps the box faces and is graspable (no flank, nothing leaning) as before.
+    """
+    rng = np.random.default_rng(13)
+    half = np.array([0.05, 0.03, 0.05])
+    grid = face_grid(2 * half, 0.01)
+    i, j = 2, 4
+    x0, z0 = 0.5 * (grid.xs[i] + grid.xs[i + 1]), 0.5 * (grid.zs[j] + grid.zs[j + 1])
+    far = np.column_stack([rng.uniform(-0.05, 0.05, 4000), np.full(4000, -0.03), rng.uniform(-0.05, 0.05, 4000)])
+    far = far[(np.abs(far[:, 0] - x0) > 0.006) | (np.abs(far[:, 2] - z0) > 0.006)]  # this cell: sparse
+    few = np.column_stack([np.full(points, x0), np.resize([0.03, -0.03], points), np.full(points, z0)])
+    local = np.vstack([far, few]) + rng.normal(0.0, 0.0005, (far.shape[0] + points, 3))
+    face = FaceCloud(local, project(local, grid), grid.xs, grid.zs, half, 0.0005)
+    contacts, slopes = contacts_and_slopes(face, np.array([[i, j]]))
+    assert not contacts.flank.any()
+    np.testing.assert_allclose(np.abs(contacts.contacts[0, :, 1]), 0.03)
+    assert slopes.max() < 0.15
