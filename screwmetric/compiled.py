@@ -17,8 +17,7 @@ predated the change, ``/v1/score``'s finger closing kept the layer anchor that `
 replaced the day before, while a fresh clone compiled the new one). So :func:`compiled` caches
 such a kernel in a directory named by a digest of its own file and of every kernel it calls from
 another module (theirs in turn, :func:`source_digest`): a changed callee is a new directory, and
-the kernel compiles afresh.
-Kernels that call none keep numba's own cache and check.
+the kernel compiles afresh. Kernels that call none keep numba's own cache and check.
 """
 
 from __future__ import annotations
@@ -72,8 +71,7 @@ def source_digest(fn: Callable[..., Any]) -> str:
     """SHA-256 of ``fn``'s source file and of the digests of the other modules' kernels it calls.
 
     What a cached kernel's machine code depends on: its own module (numba's check) and, through
-    inlined and linked calls, its callees' modules, recursively (a callee decorated by
-    :func:`compiled` carries its digest).
+    inlined and linked calls, its callees' modules, recursively.
     """
     digest = hashlib.sha256()
     with open(inspect.getfile(fn), "rb") as source:
