@@ -33,9 +33,10 @@ from typing import Any, NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from screwmetric.socp.fast import DEFAULT_PARAMS, _rhs, solve_batch
+from screwmetric.socp.fast import DEFAULT_PARAMS, _rhs, make_solver_settings, solve_batch
 from screwmetric.socp.layout import conic_layout, make_environment
 from screwmetric.socp.problem import tangent_basis
+from screwmetric.socp.result import CLARABEL_STATUS, SolveStatus
 from screwmetric.socp.sampling import random_instances
 
 #: ECOS exit flags of a solution: optimal, and optimal to reduced accuracy.
@@ -148,7 +149,7 @@ def _qoco(progs: Programs, repeats: int) -> tuple[float, np.ndarray, dict[str, A
     )
 
 
-#: Clarabel settings tried against the fast path's (``solver_settings()``), by name.
+#: Clarabel settings tried against the fast path's (``make_solver_settings`` changes), by name.
 CLARABEL_VARIANTS: dict[str, dict[str, Any]] = {
     "fast path's": {},
     "tolerances 1e-7": {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
@@ -166,22 +167,14 @@ def clarabel_variants(n_env: int, count: int, repeats: int) -> list[dict[str, An
     """
     import clarabel
 
-    from screwmetric.socp.fast import solver_settings
-
     progs = programs(n_env, count)
     layout = conic_layout(n_env)
     full = [sp.vstack([a, g]).tocsc() for a, g in zip(progs.equalities, progs.cones, strict=True)]
-    base = solver_settings()
+    values = [m.data.tolist() for m in full]
     rows, reference = [], None
     for name, changes in CLARABEL_VARIANTS.items():
-        settings = clarabel.DefaultSettings()
-        for key in ("verbose", "presolve_enable", "chordal_decomposition_enable", "input_sparse_dropzeros",
-                    "max_threads", "iterative_refinement_enable"):  # fmt: skip
-            setattr(settings, key, getattr(base, key))
-        for key, value in changes.items():
-            setattr(settings, key, value)
+        settings = make_solver_settings(**changes)
         solver = clarabel.DefaultSolver(layout.P, layout.q, full[0], progs.b, layout.cones, settings)
-        values = [m.data.tolist() for m in full]
         eta, iterations = np.full(count, np.nan), list[int]()
         start = time.perf_counter()
         for _ in range(repeats):
@@ -190,7 +183,7 @@ def clarabel_variants(n_env: int, count: int, repeats: int) -> list[dict[str, An
                 solver.update(A=v)
                 sol = solver.solve()
                 iterations.append(sol.iterations)
-                eta[i] = sol.x[0] if str(sol.status) == "Solved" else np.nan
+                eta[i] = sol.x[0] if CLARABEL_STATUS.get(str(sol.status)) is SolveStatus.OPTIMAL else np.nan
         us = (time.perf_counter() - start) / repeats / count * 1e6
         reference = eta.copy() if reference is None else reference
         both = np.isfinite(reference) & np.isfinite(eta)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import threading
 from functools import lru_cache
+from typing import Any
 
 import clarabel
 import numpy as np
@@ -29,6 +30,11 @@ DEFAULT_PARAMS = MetricParams()
 
 @lru_cache(maxsize=1)
 def solver_settings() -> clarabel.DefaultSettings:
+    """The fast path's Clarabel settings, :func:`make_solver_settings` with no changes (cached: do not mutate)."""
+    return make_solver_settings()
+
+
+def make_solver_settings(**changes: Any) -> clarabel.DefaultSettings:
     """Clarabel settings of the fast path: silent, default tolerances (1e-8), no presolve.
 
     Presolve and chordal decomposition are off so that ``update`` may change A and b in place.
@@ -36,7 +42,11 @@ def solver_settings() -> clarabel.DefaultSettings:
     direct LDL solve is already accurate to the tolerances (over 600 sampled instances of the
     three screw families the statuses are the same and eta moves by at most 1.1e-9 N m, well
     inside the 1e-8 tolerance), and the refinement steps cost a quarter of each solve
-    (docs/socp.md). The object is cached and shared: do not mutate it.
+    (docs/socp.md).
+
+    Args:
+        changes: Settings to set after these, by Clarabel's names (``bench/socp_solvers.py``
+            times variants this way).
     """
     settings = clarabel.DefaultSettings()
     settings.verbose = False
@@ -45,6 +55,8 @@ def solver_settings() -> clarabel.DefaultSettings:
     settings.input_sparse_dropzeros = False
     settings.max_threads = 1
     settings.iterative_refinement_enable = False
+    for name, value in changes.items():
+        setattr(settings, name, value)
     return settings
 
 
