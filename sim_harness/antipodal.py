@@ -105,14 +105,24 @@ NMS_ANGLE = math.radians(20.0)
 MAX_APPROACH_RISE = 1e-9
 
 
+#: Flange to the palm's face, metres: the hand housing's lowest face, between and beside the
+#: fingers, is 0.066 m out (``franka_description``'s hand meshes; the finger knuckles of NVlabs'
+#: ACRONYM Franka gripper model); 1.4 mm more for the contact margin Bullet keeps about the
+#: simulated hull (it touches 36.5 mm behind the TCP). The finger joints' origin, 0.0584 m out,
+#: lies inside the housing (it was taken for the palm's face until 2026-12-22).
+PALM_FACE = 0.0674
+
+
 @dataclass(frozen=True)
 class HandModel:
     """The Panda hand as three boxes in the TCP frame (metres), the harness's own copy.
 
-    Franka's hand datasheet and ``franka_description``: the finger joints (the palm's face) sit
-    0.0584 m out of the flange, the TCP :data:`~sim_harness.panda.TCP_OFFSET` out, so the fingers
-    reach ``finger_depth`` in front of the palm and their tips ``finger_tip`` past the TCP. The
-    boxes are a little larger than the metal.
+    Franka's hand datasheet and ``franka_description``: the housing's lowest face (the palm's
+    face) sits :data:`PALM_FACE` out of the flange, the TCP :data:`~sim_harness.panda.TCP_OFFSET`
+    out, so the fingers reach ``finger_depth`` in front of the palm and their tips ``finger_tip``
+    past the TCP; the simulated hand's collision hull has its bottom there too
+    (``tests/sim_harness/test_gripper.py`` probes it). The boxes are a little larger than the
+    metal.
 
     Attributes:
         palm_height: Palm size along the approach (flange to the palm's face).
@@ -124,8 +134,8 @@ class HandModel:
         palm_width: Palm size along x.
     """
 
-    palm_height: float = 0.0584
-    finger_depth: float = TCP_OFFSET - 0.0584
+    palm_height: float = PALM_FACE
+    finger_depth: float = TCP_OFFSET - PALM_FACE
     finger_tip: float = 0.009
     finger_width: float = 0.022
     finger_thickness: float = 0.013

@@ -315,9 +315,9 @@ def execute_task(
         return Outcome(False, "approach", "the hand hit the table on the approach", commanded)
     closed = robot.close_gripper(GRASP_FORCE)
     if not closed.contact:
-        return Outcome(
-            False, "grasp", f"the fingers closed to {closed.width * 1000:.1f} mm without both touching", commanded
-        )
+        palm = " (the palm presses on the object)" if closed.palm_contact else ""
+        why = f"the fingers closed to {closed.width * 1000:.1f} mm without both touching{palm}"
+        return Outcome(False, "grasp", why, commanded)
     return _lift_and_turn(scene, robot, task, R_start)
 
 

@@ -60,6 +60,8 @@ class GripperResult:
         left_contact: ``panda_leftfinger`` touches the object.
         right_contact: ``panda_rightfinger`` touches the object.
         steps: Physics steps taken.
+        palm_contact: ``panda_hand`` (the palm) touches the object: the grasp was deeper than the
+            fingers are long, and the palm pins the object against what it stands on.
     """
 
     width: float
@@ -67,6 +69,7 @@ class GripperResult:
     left_contact: bool
     right_contact: bool
     steps: int
+    palm_contact: bool = False
 
 
 class PandaGripper(PandaJoints):
@@ -137,7 +140,15 @@ class PandaGripper(PandaJoints):
             if k > 20 and (still >= 10 or now.sum() < 1e-4):
                 break
         left, right = self.finger_contacts()
-        return GripperResult(self.finger_width(), left and right, left, right, steps)
+        return GripperResult(self.finger_width(), left and right, left, right, steps, self.palm_contact())
+
+    def palm_contact(self, body: int | None = None) -> bool:
+        """Whether the palm (``panda_hand``) touches ``body`` (default: the spawned object)."""
+        target = self.scene.object_id if body is None else body
+        if target is None:
+            return False
+        hits = p.getContactPoints(self.body, target, linkIndexA=self.hand_link, physicsClientId=self._cid)
+        return len(hits) > 0
 
     def finger_contacts(self, body: int | None = None) -> tuple[bool, bool]:
         """Whether the left and right finger touch ``body`` (default: the spawned object)."""

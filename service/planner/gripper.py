@@ -5,11 +5,17 @@ direction, ``x = y x z``, origin midway between the fingertips. In that frame th
 boxes: the palm behind the fingers and two fingers at ``+-(opening/2 + thickness/2)`` along y.
 
 Franka Hand (Panda) dimensions, from Franka's hand datasheet and the ``franka_description``
-model: stroke 2 x 40 mm (0.08 m maximum opening); flange to TCP 0.1034 m; finger joints
-(the palm's face) 0.0584 m from the flange, so the fingers reach 0.045 m in front of the palm;
-fingertips about 0.009 m past the TCP; palm about 0.205 m long (along the closing axis),
-0.063 m deep and 0.058 m tall; fingers about 0.021 m wide and 0.012 m thick. The boxes are
-slightly larger than the metal so that the checks are conservative.
+model: stroke 2 x 40 mm (0.08 m maximum opening); flange to TCP 0.1034 m; the housing's lowest
+face, between and beside the fingers, 0.066 m from the flange (``franka_description``'s hand
+meshes, visual and collision, and the finger knuckles of NVlabs' ACRONYM / GraspGen Franka
+gripper model, at z = 0.066 in the hand frame), 37.4 mm behind the TCP. The model's palm starts
+1.4 mm lower, 0.0674 m out, so the fingers reach 0.036 m in front of it (about the margin a
+physics engine keeps about the hull: the simulated hand touches 36.5 mm behind the TCP). The
+finger joints' origin, 0.0584 m out, lies inside the housing: it is not the palm's face. It was
+taken for it until 2026-12-22, which let a grasp put the palm up to 7.6 mm into an object's top
+(docs/planner.md). Fingertips about 0.009 m past the TCP; palm about 0.205 m long (along the
+closing axis), 0.063 m deep and 0.0674 m tall; fingers about 0.021 m wide and 0.012 m thick. The
+boxes are slightly larger than the metal so that the checks are conservative.
 """
 
 from __future__ import annotations
@@ -45,13 +51,13 @@ class Gripper:
 
     name: str = "franka_panda_hand"
     max_opening: float = 0.08
-    finger_depth: float = 0.045
+    finger_depth: float = 0.036
     finger_tip: float = 0.009
     finger_width: float = 0.022
     finger_thickness: float = 0.013
     palm_length: float = 0.21
     palm_width: float = 0.065
-    palm_height: float = 0.0584
+    palm_height: float = 0.0674
     tcp_offset: float = 0.1034
     clearance: float = 0.005
 

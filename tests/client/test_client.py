@@ -181,7 +181,7 @@ def test_all_clients_against_the_real_server(server, real_clouds_dir, name):
         metric = grpc_client.metric(c1=[0, -0.03, 0], n1=[0, 1, 0], c2=[0, 0.03, 0], n2=[0, -1, 0], l=[1, 0, 0])
         assert metric.eta == pytest.approx(0.39285, abs=1e-6)
     first = results[0]
-    assert len(first.poses) == 10 and first.poses[0].certificate.status == "optimal"
+    assert 1 <= len(first.poses) <= 10 and first.poses[0].certificate.status == "optimal"
     for other in results[1:]:
         for a, b in zip(first.poses, other.poses, strict=True):
             assert a.rank == b.rank

@@ -70,7 +70,7 @@ def test_json_binary_and_npy_give_identical_poses(client, real_clouds_dir, name)
         assert response.headers["x-request-id"]
     poses = [[(p["rank"], p["matrix"], p["contacts"], p["width"]) for p in b["poses"]] for b in bodies]
     assert poses[0] == poses[1] == poses[2]
-    assert len(poses[0]) == 10
+    assert 1 <= len(poses[0]) <= 10  # the default max_poses (the domino's region holds 9 the palm clears)
     assert bodies[0]["poses"][0]["certificate"]["status"] == "optimal"
     assert bodies[0]["region"] == bodies[1]["region"] == bodies[2]["region"]
 

@@ -109,13 +109,15 @@ def test_the_batched_hits_count_what_numpy_counts(rng):
 
 def test_the_hand_boxes_are_the_panda_datasheet_boxes_at_any_opening():
     lo, hi = hand_bounds(PANDA, np.array([0.0, 0.05]))
-    # fingers 22 mm wide, 13 mm thick, from the palm's face 45 mm behind the TCP to 9 mm past it
-    np.testing.assert_allclose(lo[1, 1], [-0.011, 0.025, -0.045], atol=1e-15)
+    # fingers 22 mm wide, 13 mm thick, from the palm's face to 9 mm past the TCP; the face is the
+    # housing's lowest (0.066 m from the flange) and 1.4 mm of margin: 0.1034 - 0.0674 = 0.036 m
+    # behind the TCP (not the finger joints' 0.0584 m, inside the housing)
+    np.testing.assert_allclose(lo[1, 1], [-0.011, 0.025, -0.036], atol=1e-15)
     np.testing.assert_allclose(hi[1, 1], [0.011, 0.038, 0.009], atol=1e-15)
-    np.testing.assert_allclose(lo[1, 2], [-0.011, -0.038, -0.045], atol=1e-15)
+    np.testing.assert_allclose(lo[1, 2], [-0.011, -0.038, -0.036], atol=1e-15)
     np.testing.assert_allclose(hi[1, 2], [0.011, -0.025, 0.009], atol=1e-15)
-    np.testing.assert_allclose(lo[0, 0], [-0.0325, -0.105, -0.1034], atol=1e-15)  # the palm
-    np.testing.assert_allclose(hi[0, 0], [0.0325, 0.105, -0.045], atol=1e-15)
+    np.testing.assert_allclose(lo[0, 0], [-0.0325, -0.105, -0.1034], atol=1e-15)  # the palm, up to the flange
+    np.testing.assert_allclose(hi[0, 0], [0.0325, 0.105, -0.036], atol=1e-15)
     closed = hand_boxes(PANDA, 0.0)
     assert closed[1].lo[1] == 0.0 and closed[2].hi[1] == 0.0
 

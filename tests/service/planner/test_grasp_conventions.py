@@ -150,8 +150,8 @@ def test_gpd_position_is_the_hands_bottom_and_its_fingertips_are_ours():
     # z = approach, y = binormal, x = y x z = (1*(-1) - 0*0, 0*0 - 0*(-1), 0) = (-1, 0, 0).
     assert_tcp(t, (0.1, 0.205, 0.30), (-1, 0, 0), (0, 1, 0), (0, 0, -1))
     np.testing.assert_allclose(t[:3, 3] + hand.finger_tip * t[:3, 2], (0.1, 0.205, 0.29), atol=1e-12)
-    # The Panda: palm face 0.045 m behind the TCP.
-    np.testing.assert_allclose(tcp_from_convention(g, "gpd", PANDA)[:3, 3], (0.1, 0.205, 0.305), atol=1e-12)
+    # The Panda: palm face 0.036 m behind the TCP: TCP = (0.1, 0.205, 0.35 - 0.036).
+    np.testing.assert_allclose(tcp_from_convention(g, "gpd", PANDA)[:3, 3], (0.1, 0.205, 0.314), atol=1e-12)
 
 
 @pytest.mark.parametrize("convention", GRASP_CONVENTIONS)

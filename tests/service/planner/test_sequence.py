@@ -265,7 +265,11 @@ def _least_eta(pose, result, pour, com, mass, thetas, direction=None):
 
 
 def test_a_heavy_pour_is_planned_for_the_hardest_point_of_its_turn(scorer):
-    """A tall carton whose contents sit 8 cm above its centre, poured a quarter turn about its long axis.
+    """A tall 1 kg carton whose contents sit 8 cm above its centre, poured a quarter turn about its long axis.
+
+    (1.2 kg until 2026-12-22: with the Panda's fingers 36 mm long in front of the palm, not 45, the
+    top grasp reaches less far down, and no pose holds 1.2 kg through the turn; at 1 kg the first
+    holds it, eta 0.027 N m at its least.)
 
     At the start gravity has no moment about the pour axis; half way round it has. Scored at its
     start alone, the plan's first pose cannot hold the pour at 30-90 degrees (negative eta, the
@@ -277,7 +281,7 @@ def test_a_heavy_pour_is_planned_for_the_hardest_point_of_its_turn(scorer):
     centre = scene.truth.center
     pour = screw_from_axis_point(scene.truth.rotation[:, 0], centre + np.array([0.0, 0.0, ext[2] / 2 + 0.02]))
     com = centre + np.array([0.0, 0.0, 0.08])
-    opts = PlanOptions(load=TaskLoad(mass=1.2, com=tuple(com)))
+    opts = PlanOptions(load=TaskLoad(mass=1.0, com=tuple(com)))
     start_only = plan(scene.points, pour, opts, scorer=scorer)
     along = plan_sequence(scene.points, [ScrewSegment(pour, np.pi / 2)], opts, scorer=scorer)
     assert along.sequence is not None and along.poses
@@ -286,10 +290,10 @@ def test_a_heavy_pour_is_planned_for_the_hardest_point_of_its_turn(scorer):
     thetas = np.radians([0, 30, 60, 90])
     assert segment.turn_angles == pytest.approx(thetas)
     first = along.poses[0]
-    least = _least_eta(first, along, pour, com, 1.2, thetas)
+    least = _least_eta(first, along, pour, com, 1.0, thetas)
     assert first.eta == pytest.approx(least, abs=2e-4)
     assert least > 0.0
-    assert _least_eta(start_only.poses[0], start_only, pour, com, 1.2, thetas) < 0.0
+    assert _least_eta(start_only.poses[0], start_only, pour, com, 1.0, thetas) < 0.0
 
 
 def test_a_turn_the_other_way_asks_the_grasp_for_the_moment_the_other_way(scorer):
@@ -308,7 +312,7 @@ def test_a_turn_the_other_way_asks_the_grasp_for_the_moment_the_other_way(scorer
     pour = screw_from_axis_point(scene.truth.rotation[:, 0], centre + np.array([0.0, 0.0, ext[2] / 2 + 0.02]))
     back = screw_from_axis_point(-scene.truth.rotation[:, 0], centre + np.array([0.0, 0.0, ext[2] / 2 + 0.02]))
     com = centre + np.array([0.0, 0.0, 0.08])
-    opts = PlanOptions(load=TaskLoad(mass=1.2, com=tuple(com)))
+    opts = PlanOptions(load=TaskLoad(mass=1.0, com=tuple(com)))
     other_way = plan_sequence(scene.points, [ScrewSegment(pour, -np.pi / 2)], opts, scorer=scorer)
     written_back = plan_sequence(scene.points, [ScrewSegment(back, np.pi / 2)], opts, scorer=scorer)
     assert other_way.poses and len(other_way.poses) == len(written_back.poses)
@@ -317,11 +321,11 @@ def test_a_turn_the_other_way_asks_the_grasp_for_the_moment_the_other_way(scorer
         assert a.eta == b.eta
     thetas = np.radians([0, -30, -60, -90])
     first = other_way.poses[0]
-    least = _least_eta(first, other_way, pour, com, 1.2, thetas, direction=-np.asarray(pour.l))
+    least = _least_eta(first, other_way, pour, com, 1.0, thetas, direction=-np.asarray(pour.l))
     assert first.eta == pytest.approx(least, abs=2e-4)
     assert least > 0.0
     # the oracle tells the two directions apart at this grasp: the moment along +l is not the one asked
-    assert abs(_least_eta(first, other_way, pour, com, 1.2, thetas) - least) > 0.05
+    assert abs(_least_eta(first, other_way, pour, com, 1.0, thetas) - least) > 0.05
 
 
 def test_the_hand_drives_a_turn_its_loads_resist_and_brakes_one_they_drive():
