@@ -105,11 +105,8 @@ NMS_ANGLE = math.radians(20.0)
 MAX_APPROACH_RISE = 1e-9
 
 
-#: Flange to the palm's face, metres: the hand housing's lowest face, between and beside the
-#: fingers, is 0.066 m out (``franka_description``'s hand meshes; the finger knuckles of NVlabs'
-#: ACRONYM Franka gripper model); 1.4 mm more for the contact margin Bullet keeps about the
-#: simulated hull (it touches 36.5 mm behind the TCP). The finger joints' origin, 0.0584 m out,
-#: lies inside the housing (it was taken for the palm's face until 2026-12-22).
+#: Flange to the palm's face, metres: the housing's lowest face, 0.066 m out (docs/harness.md), plus
+#: 1.4 mm of the contact margin Bullet keeps about the simulated hull.
 PALM_FACE = 0.0674
 
 
@@ -117,12 +114,10 @@ PALM_FACE = 0.0674
 class HandModel:
     """The Panda hand as three boxes in the TCP frame (metres), the harness's own copy.
 
-    Franka's hand datasheet and ``franka_description``: the housing's lowest face (the palm's
-    face) sits :data:`PALM_FACE` out of the flange, the TCP :data:`~sim_harness.panda.TCP_OFFSET`
-    out, so the fingers reach ``finger_depth`` in front of the palm and their tips ``finger_tip``
-    past the TCP; the simulated hand's collision hull has its bottom there too
-    (``tests/sim_harness/test_gripper.py`` probes it). The boxes are a little larger than the
-    metal.
+    Franka's hand datasheet and ``franka_description``: the palm's face sits :data:`PALM_FACE` out
+    of the flange, the TCP :data:`~sim_harness.panda.TCP_OFFSET` out, so the fingers reach
+    ``finger_depth`` in front of the palm (the simulated hull's face: ``tests/sim_harness/
+    test_gripper.py`` probes it) and their tips ``finger_tip`` past the TCP.
 
     Attributes:
         palm_height: Palm size along the approach (flange to the palm's face).

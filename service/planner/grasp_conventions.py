@@ -54,7 +54,7 @@ commits named; only the facts are used):
   fingers (the palm's face), midway between them; the fingertips are ``hand_depth`` in front of
   it (``top = bottom + hand_depth``). Our ``z`` = approach, ``y`` = binormal, ``x = -axis``:
   ``M = Ry(90 deg)``; ``s = gripper.finger_depth`` (GPD's ``hand_depth`` for the same hand is
-  ``finger_depth + finger_tip``, 0.054 m for the Panda; GPD's default config has 0.06).
+  ``finger_depth + finger_tip``, 0.045 m for the Panda; GPD's default config has 0.06).
 * ``screwgrasp``: ``M = I``, ``s = 0``.
 """
 
