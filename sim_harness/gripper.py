@@ -69,7 +69,7 @@ class GripperResult:
     left_contact: bool
     right_contact: bool
     steps: int
-    palm_contact: bool = False
+    palm_contact: bool
 
 
 class PandaGripper(PandaJoints):

@@ -95,3 +95,20 @@ def test_the_palm_face_sits_where_the_hand_models_put_it(robot: PandaRobot) -> N
         assert depth == pytest.approx(HandModel().finger_depth, abs=0.0007)
         assert depth == pytest.approx(PANDA.finger_depth, abs=0.0007)
     assert HandModel().palm_height + HandModel().finger_depth == pytest.approx(PANDA.tcp_offset)
+
+
+@pytest.mark.parametrize(("depth", "palm"), [(0.030, False), (0.042, True)])
+def test_closing_says_whether_the_palm_is_on_the_object(
+    world: tuple[Scene, PandaRobot], robot: PandaRobot, depth: float, palm: bool
+) -> None:
+    # The juice box is 0.105 m tall: a TCP 30 mm below its top leaves the palm 6.5 mm above it
+    # (the hull touches 36.5 mm behind the TCP); 42 mm below puts the palm on it.
+    scene, _ = world
+    scene.spawn(get_object("juice_box"), (0.55, 0.0))
+    top = float(scene.object_pose()[2, 3]) + 0.105 / 2
+    grasp = tcp([0.55, 0.0, top - depth])  # closing across the 0.04 m side
+    assert robot.move_to_pose(grasp @ tcp([0.0, 0.0, -0.1], np.eye(3))).reached
+    robot.move_linear(grasp, collision_bodies=[scene.table_id])
+    closed = robot.close_gripper(force=40.0)
+    assert closed.palm_contact is palm and robot.palm_contact() is palm
+    assert closed.left_contact and closed.right_contact
