@@ -61,28 +61,29 @@ def test_open_gripper_stops_at_the_asked_width(robot: PandaRobot) -> None:
     assert robot.open_gripper(0.2) == pytest.approx(0.08, abs=1e-3)  # capped at the stroke
 
 
-def _palm_face_behind_tcp(robot: PandaRobot, y: float) -> float:
+def _palm_face_behind_tcp(scene: Scene, robot: PandaRobot, y: float) -> float:
     """How far behind the TCP the simulated palm starts to touch, at ``y`` along the closing axis, metres.
 
     A 0.5 mm sphere on the TCP's approach axis (offset ``y`` along the closing axis; ``y = 0`` is
     between the open fingers) is moved back from 30 mm in 0.25 mm steps until ``panda_hand`` alone
     is within touching distance of it (Bullet's contact margin included: what the physics feels).
     """
-    T = robot.tcp_pose()
-    probe = p.createMultiBody(0.0, p.createCollisionShape(p.GEOM_SPHERE, radius=0.0005), -1, [0, 0, -1])
+    T, cid = robot.tcp_pose(), scene.client
+    sphere = p.createCollisionShape(p.GEOM_SPHERE, radius=0.0005, physicsClientId=cid)
+    probe = p.createMultiBody(0.0, sphere, -1, [0, 0, -1], physicsClientId=cid)
     try:
         for depth in np.arange(0.030, 0.045, 0.00025):
             centre = T[:3, 3] + T[:3, 1] * y - T[:3, 2] * depth
-            p.resetBasePositionAndOrientation(probe, centre.tolist(), [0, 0, 0, 1])
-            hits = p.getClosestPoints(robot.body, probe, 0.01, linkIndexA=robot.hand_link)
+            p.resetBasePositionAndOrientation(probe, centre.tolist(), [0, 0, 0, 1], physicsClientId=cid)
+            hits = p.getClosestPoints(robot.body, probe, 0.01, linkIndexA=robot.hand_link, physicsClientId=cid)
             if hits and min(h[8] for h in hits) <= 0.0:
                 return float(depth) + 0.0005
         raise AssertionError("the probe never touched the palm")
     finally:
-        p.removeBody(probe)
+        p.removeBody(probe, physicsClientId=cid)
 
 
-def test_the_palm_face_sits_where_the_hand_models_put_it(robot: PandaRobot) -> None:
+def test_the_palm_face_sits_where_the_hand_models_put_it(world: tuple[Scene, PandaRobot], robot: PandaRobot) -> None:
     # Oracle: the simulated hand's collision hull itself (franka_description's hand.obj, whose
     # lowest face is 0.066 m from the flange, 37.4 mm behind the TCP; with Bullet's contact margin
     # it touches about 36.5 mm behind it).
@@ -91,7 +92,7 @@ def test_the_palm_face_sits_where_the_hand_models_put_it(robot: PandaRobot) -> N
     assert robot.move_to_pose(tcp([0.5, 0.0, 0.3])).reached
     robot.open_gripper(0.08)
     for y in (0.0, 0.03, -0.09):  # between the fingers, beside them, at the palm's end
-        depth = _palm_face_behind_tcp(robot, y)
+        depth = _palm_face_behind_tcp(world[0], robot, y)
         assert depth == pytest.approx(HandModel().finger_depth, abs=0.0007)
         assert depth == pytest.approx(PANDA.finger_depth, abs=0.0007)
     assert HandModel().palm_height + HandModel().finger_depth == pytest.approx(PANDA.tcp_offset)
