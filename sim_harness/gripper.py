@@ -144,19 +144,16 @@ class PandaGripper(PandaJoints):
 
     def palm_contact(self, body: int | None = None) -> bool:
         """Whether the palm (``panda_hand``) touches ``body`` (default: the spawned object)."""
-        target = self.scene.object_id if body is None else body
-        if target is None:
-            return False
-        hits = p.getContactPoints(self.body, target, linkIndexA=self.hand_link, physicsClientId=self._cid)
-        return len(hits) > 0
+        return self._touches(self.hand_link, body)
 
     def finger_contacts(self, body: int | None = None) -> tuple[bool, bool]:
         """Whether the left and right finger touch ``body`` (default: the spawned object)."""
+        left, right = (self._touches(link, body) for link in self.finger_links)
+        return (left, right)
+
+    def _touches(self, link: int, body: int | None) -> bool:
+        """Whether the hand's ``link`` touches ``body`` (default: the spawned object; none: False)."""
         target = self.scene.object_id if body is None else body
         if target is None:
-            return (False, False)
-        left, right = (
-            len(p.getContactPoints(self.body, target, linkIndexA=link, physicsClientId=self._cid)) > 0
-            for link in self.finger_links
-        )
-        return (left, right)
+            return False
+        return len(p.getContactPoints(self.body, target, linkIndexA=link, physicsClientId=self._cid)) > 0
