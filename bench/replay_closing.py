@@ -30,7 +30,6 @@ def replay(seed: int, trial_id: str, arms: tuple[str, ...], kinds: tuple[str, ..
     import sim_harness.gripper as gripper
     from screwgrasp.local_service import local_service
     from sim_harness.objects import get_object
-    from sim_harness.rescore_arms import baseline_arms
     from sim_harness.robot import PandaRobot
     from sim_harness.scene import Scene
     from sim_harness.study import Study
@@ -67,11 +66,7 @@ def replay(seed: int, trial_id: str, arms: tuple[str, ...], kinds: tuple[str, ..
     config = StudyConfig(seed=seed, objects=0, screws=0, tasks=(task,), arms=arms, object_kinds=kinds)
     with tempfile.TemporaryDirectory(prefix="replay-closing-") as tmp, local_service(tmp) as (url, _), \
             GraspClient(url, timeout=60.0) as client, Scene() as scene:  # fmt: skip
-        study, robot, spec = Study(client, tmp, config), PandaRobot(scene), get_object(name)
-        study.begin_trial(robot, trial_id)
-        cloud, plan_task, told = study._place_task(scene, robot, spec, task)
-        bases = baseline_arms(config.arms, told is not None)
-        study._trial(scene, robot, spec, cloud, plan_task, trial_id, True, loaded=told, baselines=bases)
+        Study(client, tmp, config).executed_trial(scene, PandaRobot(scene), get_object(name), task, trial_id)
     gripper.PandaGripper.close_gripper = close  # type: ignore[method-assign]
     return closings
 

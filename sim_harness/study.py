@@ -351,6 +351,18 @@ class Study:
         write_trial(self.out / "trials" / f"{trial_id}.json", doc)
 
     # --- the whole study ---------------------------------------------------------------------
+    def executed_trial(
+        self, scene: Scene, robot: PandaRobot, spec: ObjectSpec, name: str, trial_id: str
+    ) -> TrialRecord:
+        """Trial ``trial_id`` of executed or loaded task ``name`` on ``spec``, from its own streams: every arm."""
+        self.begin_trial(robot, trial_id)
+        try:
+            cloud, task, told = self._place_task(scene, robot, spec, name)
+        except ScrewGraspError as exc:  # e.g. no view saw the object: this trial fails, not the study
+            return TrialRecord(trial_id, spec.name, name, 0, 0.0, error=f"{exc.code}: {exc.message}")
+        bases = baseline_arms(self.config.arms, told is not None)
+        return self._trial(scene, robot, spec, cloud, task, trial_id, True, loaded=told, baselines=bases)
+
     def run(self) -> StudySummary:
         """Run every trial of the configuration and write the summary."""
         cfg = self.config
@@ -372,15 +384,7 @@ class Study:
                 pool = [o for o in study_objects() if eligible(o, name, cfg.object_kinds)]
                 for i in range(cfg.task_trials if pool else 0):  # object kinds may leave a task no object
                     spec = pool[i % len(pool)]
-                    trial_id = f"{spec.name}-{name}-{cfg.seed}-{i:02d}"
-                    self.begin_trial(robot, trial_id)
-                    try:
-                        cloud, task, told = self._place_task(scene, robot, spec, name)
-                    except ScrewGraspError as exc:  # e.g. no view saw the object: this trial fails, not the study
-                        rec = TrialRecord(trial_id, spec.name, name, 0, 0.0, error=f"{exc.code}: {exc.message}")
-                    else:
-                        bases = baseline_arms(cfg.arms, told is not None)
-                        rec = self._trial(scene, robot, spec, cloud, task, trial_id, True, loaded=told, baselines=bases)
+                    rec = self.executed_trial(scene, robot, spec, name, f"{spec.name}-{name}-{cfg.seed}-{i:02d}")
                     records.append(rec)
                     self.progress(progress_line(rec))
             for name in (t for t in SEQUENCE_TASKS if t in cfg.tasks):
