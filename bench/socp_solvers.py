@@ -91,7 +91,7 @@ def _ecos(progs: Programs, repeats: int) -> tuple[float, np.ndarray, dict[str, A
     """ECOS's time a solve (µs, its data conversion outside the timing) and etas (NaN unsolved)."""
     import ecos  # type: ignore[import-not-found]
 
-    dims = {"l": 4 + progs.n_env, "q": [4, 4] + [3] * progs.n_env, "e": 0}
+    dims = {"l": conic_layout(progs.n_env).n_nonneg, "q": [4, 4] + [3] * progs.n_env, "e": 0}
     tol = {"feastol": 1e-8, "abstol": 1e-8, "reltol": 1e-8}
     eta = np.full(len(progs.cones), np.nan)
     start = time.perf_counter()
@@ -116,7 +116,8 @@ def _qoco(progs: Programs, repeats: int) -> tuple[float, np.ndarray, dict[str, A
     solver = qoco.QOCO()
     solver.setup(
         progs.q.shape[0], b.shape[0] - 6, 6, None, progs.q.copy(), progs.equalities[0], b[:6].copy(),
-        progs.cones[0], b[6:].copy(), 4 + n_env, 2 + n_env, np.array([4, 4] + [3] * n_env, dtype=np.int32),
+        progs.cones[0], b[6:].copy(), conic_layout(n_env).n_nonneg, 2 + n_env,
+        np.array([4, 4] + [3] * n_env, dtype=np.int32),
         verbose=False, abstol=1e-8, reltol=1e-8,
     )  # fmt: skip
     count = len(progs.cones)

@@ -9,11 +9,14 @@ the variables are
 
     rows 0..2            zero cone    sum of forces               = -(M g + F_ext)
     rows 3..5            zero cone    sum of moments - eta l      = -(com x M g + tau_ext)
-    rows 6, 7            nonnegative  f_i >= 0
-    rows 8, 9            nonnegative  f_i <= f_max
-    rows 10 .. 10+K-1    nonnegative  g_k >= 0
+    rows 6, 7            nonnegative  f_i <= f_max
     4 rows per finger    SOC(4)       (mu f_i, a_i, b_i, tau_i / e_r)
     3 rows per env       SOC(3)       (mu_env g_k, a_k, b_k)
+
+(``16 + 3K`` rows). ``f_i >= 0`` and ``g_k >= 0`` have no rows of their own: the cones imply them
+(``mu f_i >= ||(a_i, b_i, tau_i / e_r)|| >= 0`` with ``mu > 0``, and ``mu_env > 0`` likewise, both
+validated by :class:`~screwmetric.socp.problem.MetricParams`), and without the redundant rows
+Clarabel takes one iteration fewer on most programs (docs/socp.md).
 
 The sparsity pattern depends on K only, so it is built once per K (:class:`ConicLayout`) and
 each instance only fills the ``nnz`` values, vectorised over a batch (:mod:`screwmetric.socp.fast`
@@ -43,7 +46,8 @@ class ConicLayout:
     Attributes:
         n_env: K.
         n_cols: Number of variables, ``9 + 3K``.
-        n_rows: Number of constraint rows, ``18 + 4K``.
+        n_rows: Number of constraint rows, ``16 + 3K``.
+        n_nonneg: Rows of the nonnegative cone (``f_i <= f_max``), 2.
         indices: CSC row indices, shape (nnz,).
         indptr: CSC column pointers, shape (n_cols + 1,).
         cones: Clarabel cone list matching the row blocks.
@@ -52,10 +56,11 @@ class ConicLayout:
     def __init__(self, n_env: int) -> None:
         self.n_env = n_env
         self.n_cols = 9 + 3 * n_env
-        self.n_rows = 18 + 4 * n_env
-        self.row_f_upper = (8, 9)
-        soc_finger = [10 + n_env + 4 * i for i in range(2)]
-        soc_env = [18 + n_env + 3 * k for k in range(n_env)]
+        self.n_rows = 16 + 3 * n_env
+        self.n_nonneg = 2
+        self.row_f_upper = (6, 7)
+        soc_finger = [8 + 4 * i for i in range(2)]
+        soc_env = [16 + 3 * k for k in range(n_env)]
         eq = [0, 1, 2, 3, 4, 5]
 
         # Each column: its rows, and for each row the slot of the "source" vector (see values())
@@ -72,29 +77,29 @@ class ConicLayout:
             s = soc_finger[i]
             frame = [3 + 9 * i + 3 * j for j in range(3)]
             moment = [21 + 9 * i + 3 * j for j in range(3)]
-            columns += [[*eq, s + 1], [*eq, s + 2], [*eq, 6 + i, 8 + i, s], [3, 4, 5, s + 3]]
+            columns += [[*eq, s + 1], [*eq, s + 2], [*eq, 6 + i, s], [3, 4, 5, s + 3]]
             sources += [
                 vec(frame[0]) + vec(moment[0]) + [39],
                 vec(frame[1]) + vec(moment[1]) + [39],
-                vec(frame[2]) + vec(moment[2]) + [39, 40, 41],
+                vec(frame[2]) + vec(moment[2]) + [40, 41],
                 [*vec(frame[2]), 42],
             ]
         for k in range(n_env):
             s = soc_env[k]
             frame = [44 + 9 * k + 3 * j for j in range(3)]
             moment = [44 + 9 * n_env + 9 * k + 3 * j for j in range(3)]
-            columns += [[*eq, s + 1], [*eq, s + 2], [*eq, 10 + k, s]]
+            columns += [[*eq, s + 1], [*eq, s + 2], [*eq, s]]
             sources += [
                 vec(frame[0]) + vec(moment[0]) + [39],
                 vec(frame[1]) + vec(moment[1]) + [39],
-                vec(frame[2]) + vec(moment[2]) + [39, 43],
+                vec(frame[2]) + vec(moment[2]) + [43],
             ]
         self.gather = np.concatenate([np.asarray(c, dtype=np.int64) for c in sources])
         self.indices = np.concatenate([np.asarray(c, dtype=np.int64) for c in columns])
         self.indptr = np.concatenate([[0], np.cumsum([len(c) for c in columns])]).astype(np.int64)
         self.cones = [
             clarabel.ZeroConeT(6),
-            clarabel.NonnegativeConeT(4 + n_env),
+            clarabel.NonnegativeConeT(self.n_nonneg),
             *[clarabel.SecondOrderConeT(4) for _ in range(2)],
             *[clarabel.SecondOrderConeT(3) for _ in range(n_env)],
         ]

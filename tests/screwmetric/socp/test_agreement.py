@@ -69,3 +69,8 @@ def test_both_paths_return_forces_in_equilibrium():
             cone = np.hypot(tangential, forces.finger_torsions / params.e_r)
             assert np.all(cone <= params.mu * normal + 1e-6)
             assert np.all(normal <= params.f_max + 1e-6) and np.all(normal >= -1e-6)
+            # Environment point contacts push, within their cones (the fast path's g_k >= 0 is the cone's).
+            if inst.n_env:
+                pushed = np.sum(forces.env_forces * inst.env_normals, axis=1)
+                slid = np.linalg.norm(forces.env_forces - pushed[:, None] * inst.env_normals, axis=1)
+                assert np.all(pushed >= -1e-6) and np.all(slid <= params.mu_env * pushed + 1e-6)
