@@ -44,6 +44,10 @@ SLIP_ANGLE_BOUND = math.radians(15.0)
 GRASP_FORCE = 40.0
 #: Region threshold of the second plan when no pose of the default region (0.7) is feasible.
 WIDE_THRESHOLD = 0.3
+#: The widest plan: every occupied cell (region threshold) and the most poses it lists. The
+#: baselines choose from it, and our arm tries it in the plan's order when the second plan gives
+#: no feasible pose either, so that no arm gives up while another still has candidates.
+WIDEST_PLAN: dict[str, Any] = {"threshold": 1e-3, "max_poses": 200}
 #: Degrees between the IK waypoints of a task motion.
 WAYPOINT_DEG = 3.0
 

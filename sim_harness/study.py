@@ -9,10 +9,11 @@ cylinders and models):
 * **tasks** (``pivot``, ``pour``, ``screw``; ``task_trials`` each, cycling over the eligible
   objects with a new placement every time): capture, plan, pick the best-ranked pose that
   :func:`~sim_harness.execute.feasible` passes (when none of the region's poses does, plan once
-  more with the region widened to :data:`WIDE_THRESHOLD`), execute and measure
+  more with the region widened to :data:`WIDE_THRESHOLD`, and when none of those does either, try
+  every pose of :data:`~sim_harness.execute.WIDEST_PLAN` in the plan's order), execute and measure
   (:func:`~sim_harness.execute.execute_task`); then put the world back and do the same with the
-  task-agnostic baseline — the feasible pose nearest the box centre among every pose the service
-  finds (threshold 0.001, up to 200 poses);
+  task-agnostic baseline — the feasible pose nearest the box centre among every pose of
+  :data:`~sim_harness.execute.WIDEST_PLAN` (threshold 0.001, up to 200 poses);
 * **loaded tasks** (:mod:`sim_harness.loaded_tasks`): the same with the object carrying its load,
   our plan told of it, and the top-down baseline (:mod:`sim_harness.baselines`) as well;
 * the **re-rank arms** (``StudyConfig.arms``, :mod:`sim_harness.rescore_arms`) on any executed trial.
@@ -51,7 +52,7 @@ from screwmetric.geometry.obb import OrientedBox
 from sim_harness.baselines import baseline_order
 from sim_harness.camera import CameraConfig
 from sim_harness.capture import PartialCloud, capture_object_cloud
-from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_task, first_feasible
+from sim_harness.execute import WIDE_THRESHOLD, WIDEST_PLAN, Outcome, execute_task, first_feasible
 from sim_harness.ground_truth import true_object_box
 from sim_harness.loaded_tasks import LOADED_TASKS, hand_contact, loaded_task
 from sim_harness.loaded_tasks import eligible as loaded_eligible
@@ -260,14 +261,14 @@ class Study:
         ours = base = top_down = rank = grasp = None
         widened, extra = False, ArmResults()
         if execute:
-            state = scene.save_state()
-            q_home = robot.joint_positions()
+            state, q_home = scene.save_state(), robot.joint_positions()
             executed = plan
             outcome, rank = self._execute(scene, robot, task, plan, list(range(len(plan.poses))))
-            if rank is None:  # nothing in the region can follow the task: widen the region once
+            for wider in ({"max_poses": 100, "threshold": WIDE_THRESHOLD}, WIDEST_PLAN):
+                if rank is not None:  # else nothing so far can follow the task: widen the region
+                    break
                 try:
-                    wide = {"max_poses": 100, "threshold": WIDE_THRESHOLD, **loaded}
-                    executed, _ = self._plan(cloud, task, turn=True, **wide)
+                    executed, _ = self._plan(cloud, task, turn=True, **wider, **loaded)
                     outcome, rank = self._execute(scene, robot, task, executed, list(range(len(executed.poses))))
                     widened = True
                 except GraspServiceError:
@@ -321,7 +322,7 @@ class Study:
         scene.restore_state(state)
         robot.set_joint_positions(q_home, opening=MAX_OPENING)
         try:
-            wide, _ = self._plan(cloud, task, max_poses=200, threshold=1e-3)
+            wide, _ = self._plan(cloud, task, **WIDEST_PLAN)
             outcome, _ = self._execute(scene, robot, task, wide, baseline_order(name, wide))
         except GraspServiceError as exc:
             outcome = _feasible_outcome(f"{exc.code}: {exc.message}", task)

@@ -168,6 +168,27 @@ def test_a_loaded_task_tells_our_plan_its_load_and_runs_both_baselines(base_url,
     assert "baseline (top-down)" in (tmp_path / "summary.md").read_text()
 
 
+def test_our_arm_tries_every_cell_before_it_gives_up(base_url, tmp_path, monkeypatch):
+    # Fault injected: the arm can carry no pose at all. Ours then plans the region, the region widened
+    # to WIDE_THRESHOLD and the widest plan, in that order, as many candidates as the baselines get;
+    # the baselines plan the widest once each; and the trial records our failure as a plan failure.
+    from sim_harness.execute import WIDE_THRESHOLD, WIDEST_PLAN
+    from sim_harness.study import _feasible_outcome
+
+    monkeypatch.setattr(Study, "_execute", lambda self, scene, robot, task, plan, order: (
+        _feasible_outcome(f"none of the {len(order)} poses is reachable through the task", task), None
+    ))  # fmt: skip
+    config = StudyConfig(objects=0, screws=0, tasks=("pivot",), task_trials=1, views=2, seed=4)
+    with GraspClient(base_url) as client:
+        recorder = _Recorder(client)
+        Study(recorder, tmp_path, config).run()
+    thresholds = [c.get("threshold") for c in recorder.calls]
+    assert thresholds == [None, WIDE_THRESHOLD, WIDEST_PLAN["threshold"], WIDEST_PLAN["threshold"]]
+    assert recorder.calls[2]["max_poses"] == recorder.calls[3]["max_poses"] == WIDEST_PLAN["max_poses"]
+    meta = read_trial(list_trials(tmp_path / "trials")[0]).meta
+    assert meta["success"] is False and meta["outcome"]["stage"] == "plan" and meta["region_widened"]
+
+
 def test_a_trial_whose_object_cannot_be_captured_fails_alone(tmp_path, monkeypatch):
     # A fault injected where the capture happens: each trial records the error, and the study goes on.
     from sim_harness.errors import EmptyCloudError
