@@ -43,7 +43,8 @@ axis, ``z`` the approach):
    along its turn where the turn tilts gravity, as a plan does (:func:`~service.planner.sequence.turn_motions`).
 5. **Ranking.** A candidate's score is its eta min-max normalised over the feasible graspable
    candidates (one segment), or the least of those over the segments and their samples (a
-   sequence; feasible means in every one). Graspable feasible candidates first, best score first (then eta); then the
+   sequence; feasible means in every one). Graspable feasible candidates first, best score first
+   (then eta; both to :data:`RANK_DIGITS` decimals, ties in the given order); then the
    graspable ones the SOCP finds infeasible; then the rest, in the order of their reasons and
    then as given.
 """
@@ -81,6 +82,11 @@ from service.planner.types import PlanOptions
 
 Array = NDArray[np.float64]
 
+#: Scores and etas (N m) that agree to this many decimals rank as equal, and such candidates keep
+#: the order they were given in: the solver's tolerance is 1e-8, so a grasp and its twin with the
+#: wrist turned over (the same contacts, the SOCP's variables in another order) differ by a few
+#: 1e-9 N m, which would otherwise decide their order.
+RANK_DIGITS = 6
 #: Reasons a candidate cannot grasp, in the order they are checked (and ranked).
 REASONS = ("no_contact", "too_wide", "collides", "below_support")
 
@@ -262,13 +268,15 @@ def _ranked(
     if feasible.any():
         scores[feasible] = np.min(np.stack([min_max(row[feasible]) for row in etas]), axis=0)
     least = np.where(feasible, np.min(np.where(np.isfinite(etas), etas, np.inf), axis=0), np.nan)
+    # ranked as the answer shows them: the solver's noise (1e-8) must not order a grasp and its twin
+    shown_score, shown_eta = np.round(scores, RANK_DIGITS), np.round(least, RANK_DIGITS)
 
     def key(i: int) -> tuple[int, float, float, int]:
         reason = closed.reasons[i]
         if reason is not None:
             return (2 + REASONS.index(reason), 0.0, 0.0, i)
         if feasible[i]:
-            return (0, -scores[i], -least[i], i)
+            return (0, -shown_score[i], -shown_eta[i], i)
         return (1, 0.0, 0.0, i)
 
     out = []

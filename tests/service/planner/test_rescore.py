@@ -245,3 +245,19 @@ def test_the_named_hand_closes_the_fingers_a_2f85_takes_what_the_panda_cannot():
     assert panda.reason in ("too_wide", "collides")  # its fingers come down on the noisy faces
     assert c.graspable, c.detail
     assert c.width == pytest.approx(0.074, abs=2e-3) and 0.074 < c.opening <= 0.085
+
+
+def test_a_grasp_and_its_twin_keep_the_order_they_were_given_in():
+    # A top-down grasp, the same with the wrist turned over (closing along -y), and the same again
+    # 0.1 micrometre lower: one grasp three times, whose etas differ by solver noise and the shift.
+    # Oracle: physically equal candidates rank in the caller's order, whichever order that is.
+    grasp = top_down(0.0)
+    twin = tcp(grasp[:3, 3], [0, 0, -1], [0, -1.0, 0])
+    shifted = grasp.copy()
+    shifted[2, 3] -= 1e-7
+    opts = PlanOptions(env_contacts=BOX.truth.env)
+    for order in ([0, 1, 2], [2, 1, 0], [1, 0, 2], [2, 0, 1]):
+        result = score_grasps(BOX.points, BOX.truth.screw, np.stack([(grasp, twin, shifted)[k] for k in order]), opts)
+        assert [c.index for c in result.candidates] == [0, 1, 2]
+        etas = [c.eta for c in result.candidates]
+        assert max(etas) - min(etas) < 1e-6 and len({c.score for c in result.candidates}) == 1
