@@ -17,8 +17,9 @@ trials, stated here as numbers):
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -47,7 +48,7 @@ WIDE_THRESHOLD = 0.3
 #: The widest plan: every occupied cell (region threshold) and the most poses it lists. The
 #: baselines choose from it, and our arm tries it in the plan's order when the second plan gives
 #: no feasible pose either, so that no arm gives up while another still has candidates.
-WIDEST_PLAN: dict[str, Any] = {"threshold": 1e-3, "max_poses": 200}
+WIDEST_PLAN: Mapping[str, Any] = MappingProxyType({"threshold": 1e-3, "max_poses": 200})
 #: Degrees between the IK waypoints of a task motion.
 WAYPOINT_DEG = 3.0
 

@@ -265,7 +265,7 @@ class Study:
             executed = plan
             outcome, rank = self._execute(scene, robot, task, plan, list(range(len(plan.poses))))
             for wider in ({"max_poses": 100, "threshold": WIDE_THRESHOLD}, WIDEST_PLAN):
-                if rank is not None:  # else nothing so far can follow the task: widen the region
+                if rank is not None:  # a pose so far can follow the task: no need to widen
                     break
                 try:
                     executed, _ = self._plan(cloud, task, turn=True, **wider, **loaded)
