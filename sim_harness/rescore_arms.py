@@ -223,6 +223,8 @@ class RescoreArms:
         rng = np.random.default_rng([self.seed, trial_key(trial_id)])
         grasps = self.sampler.sample(cloud.points, rng)
         info: dict[str, Any] = {"grasps": len(grasps), "points": grasps.points, "sample_ms": grasps.sample_ms}
+        # the sampler's grasps as it listed them (rows), to the micrometre: where an order's grasps lie
+        info["T_base_tcp"] = np.round(grasps.T_base_tcp, 6).tolist()
         outcomes: dict[str, dict[str, Any]] = {}
         for arm in self.arms:
             began = time.perf_counter()

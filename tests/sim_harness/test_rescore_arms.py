@@ -173,6 +173,7 @@ def test_both_arms_execute_on_a_real_can_each_in_its_own_order(world):
     result = arms.run(scene, robot, (state, q_home), cloud, task, "soda-screw", None)
     info = result.meta["antipodal"]
     assert info["grasps"] == len(sampled) > 10
+    np.testing.assert_allclose(info["T_base_tcp"], sampled.T_base_tcp, atol=5e-7)  # the trial file's grasps
     assert info["scored_order"] == list(range(len(sampled)))[::-1]
     # each arm executed the first grasp of its own order that the arm can follow through the task
     for arm, order in (("antipodal", list(range(len(sampled)))), ("antipodal_scored", info["scored_order"])):
