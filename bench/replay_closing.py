@@ -1,6 +1,6 @@
 """Replay one executed study trial and show, for every closing of the gripper, what the hand touched.
 
-    .venv/bin/python bench/replay_closing.py SEED TRIAL_ID [--tasks-kind cylinder,urdf] [--json]
+    .venv/bin/python bench/replay_closing.py SEED TRIAL_ID [--arms A,B] [--objects-kind cylinder,urdf] [--json]
 
 A trial's placement, capture and IK restarts come from its own streams (``sim_harness.streams``),
 so one trial replays alone: this places the object as ``screwgrasp sim run --seed SEED`` does for
@@ -59,15 +59,17 @@ def replay(seed: int, trial_id: str, arms: tuple[str, ...], kinds: tuple[str, ..
         finally:
             scene.step = step  # type: ignore[method-assign]
         closings.append({"width_mm": result.width * 1e3, "left": result.left_contact, "right": result.right_contact,
-                         "palm": bool(steps) and self.hand_link in steps[-1]["links_N"], "steps": steps})  # fmt: skip
+                         "palm": result.palm_contact, "steps": steps})  # fmt: skip
         return result
 
     gripper.PandaGripper.close_gripper = logged  # type: ignore[method-assign]
     config = StudyConfig(seed=seed, objects=0, screws=0, tasks=(task,), arms=arms, object_kinds=kinds)
-    with tempfile.TemporaryDirectory(prefix="replay-closing-") as tmp, local_service(tmp) as (url, _), \
-            GraspClient(url, timeout=60.0) as client, Scene() as scene:  # fmt: skip
-        Study(client, tmp, config).executed_trial(scene, PandaRobot(scene), get_object(name), task, trial_id)
-    gripper.PandaGripper.close_gripper = close  # type: ignore[method-assign]
+    try:
+        with tempfile.TemporaryDirectory(prefix="replay-closing-") as tmp, local_service(tmp) as (url, _), \
+                GraspClient(url, timeout=60.0) as client, Scene() as scene:  # fmt: skip
+            Study(client, tmp, config).executed_trial(scene, PandaRobot(scene), get_object(name), task, trial_id)
+    finally:
+        gripper.PandaGripper.close_gripper = close  # type: ignore[method-assign]
     return closings
 
 

@@ -45,6 +45,8 @@ SLIP_ANGLE_BOUND = math.radians(15.0)
 GRASP_FORCE = 40.0
 #: Region threshold of the second plan when no pose of the default region (0.7) is feasible.
 WIDE_THRESHOLD = 0.3
+#: That second plan's options: the region widened to :data:`WIDE_THRESHOLD`, up to 100 poses.
+WIDE_PLAN: Mapping[str, Any] = MappingProxyType({"threshold": WIDE_THRESHOLD, "max_poses": 100})
 #: The widest plan: every occupied cell (region threshold) and the most poses it lists. The
 #: baselines choose from it, and our arm tries it in the plan's order when the second plan gives
 #: no feasible pose either, so that no arm gives up while another still has candidates.

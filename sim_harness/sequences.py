@@ -39,7 +39,7 @@ from screwmetric.errors import ScrewGraspError
 from screwmetric.geometry.obb import OrientedBox
 from screwmetric.geometry.screw import screw_transform
 from sim_harness.errors import UnreachablePoseError
-from sim_harness.execute import WIDE_THRESHOLD, Outcome, execute_segment, execute_task, first_feasible
+from sim_harness.execute import WIDE_PLAN, Outcome, execute_segment, execute_task, first_feasible
 from sim_harness.motion import screw_motion_poses
 from sim_harness.objects import ObjectSpec
 from sim_harness.panda import MAX_OPENING
@@ -265,7 +265,7 @@ def sequence_trial(study: Study, scene: Scene, robot: PandaRobot, spec: ObjectSp
 
     def plan(segments: list[Task], wide: bool) -> PlanResult:
         start = time.perf_counter()
-        region = {"max_poses": 100, "threshold": WIDE_THRESHOLD} if wide else {"max_poses": 50}
+        region = dict(WIDE_PLAN) if wide else {"max_poses": 50}
         result = study.client.plan(
             latest[-1].points, screws=planned_screws(segments), rerank=study.config.rerank, **region
         )

@@ -52,7 +52,7 @@ from screwmetric.geometry.obb import OrientedBox
 from sim_harness.baselines import baseline_order
 from sim_harness.camera import CameraConfig
 from sim_harness.capture import PartialCloud, capture_object_cloud
-from sim_harness.execute import WIDE_THRESHOLD, WIDEST_PLAN, Outcome, execute_task, first_feasible
+from sim_harness.execute import WIDE_PLAN, WIDE_THRESHOLD, WIDEST_PLAN, Outcome, execute_task, first_feasible
 from sim_harness.ground_truth import true_object_box
 from sim_harness.loaded_tasks import LOADED_TASKS, hand_contact, loaded_task
 from sim_harness.loaded_tasks import eligible as loaded_eligible
@@ -264,7 +264,7 @@ class Study:
             state, q_home = scene.save_state(), robot.joint_positions()
             executed = plan
             outcome, rank = self._execute(scene, robot, task, plan, list(range(len(plan.poses))))
-            for wider in ({"max_poses": 100, "threshold": WIDE_THRESHOLD}, WIDEST_PLAN):
+            for wider in (WIDE_PLAN, WIDEST_PLAN):
                 if rank is not None:  # a pose so far can follow the task: no need to widen
                     break
                 try:
